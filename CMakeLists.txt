@@ -1,0 +1,28 @@
+# unveil: reaching and unveiling a partly occluded object of interest (Papageorgiou et al.).
+cmake_minimum_required(VERSION 3.16)
+# C is declared on purpose: PCL 1.13's config pulls VTK 9.1, whose config needs MPI::MPI_C.
+project(unveil VERSION 0.1.0 LANGUAGES C CXX)
+
+option(UNVEIL_BUILD_APPS "Build the unveil command-line tool" ON)
+option(UNVEIL_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(UNVEIL_SANITIZE "Build everything with AddressSanitizer and UBSan" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(UnveilWarnings)
+include(UnveilDependencies)
+
+add_subdirectory(lib)
+if(UNVEIL_BUILD_APPS)
+  add_subdirectory(apps)
+endif()
+if(UNVEIL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

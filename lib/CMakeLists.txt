@@ -1,0 +1,31 @@
+# The one library target. Sources are globbed so that each module adds its own .cpp without
+# touching this file; CONFIGURE_DEPENDS re-globs on every build.
+file(GLOB_RECURSE UNVEIL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp")
+add_library(unveil ${UNVEIL_SOURCES})
+add_library(unveil::unveil ALIAS unveil)
+unveil_set_options(unveil)
+set_target_properties(unveil PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME unveil)
+target_include_directories(unveil PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+# Public: Eigen (control, robot) and PCL's point types (perception). Private: the rest.
+target_link_libraries(unveil
+  PUBLIC Eigen3::Eigen ${PCL_LIBRARIES} OpenMP::OpenMP_CXX
+  PRIVATE opencv_core opencv_imgproc yaml-cpp nlohmann_json::nlohmann_json PkgConfig::FLANN)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS unveil EXPORT unveilTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT unveilTargets NAMESPACE unveil:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/unveil)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/unveilConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/unveilConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/unveil)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/unveilConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/unveilConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/unveilConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/unveil)

@@ -1,0 +1,41 @@
+// PCD in and out, for files and pipes ("-" is stdin / stdout). Reading validates the header and
+// the data size before PCL sees the bytes: PCL 1.13's reader crashes on empty files, random
+// bytes and truncated binary_compressed data.
+#pragma once
+#include <string>
+
+#include "unveil/perception/cloud.hpp"
+
+namespace unveil {
+
+/// A cloud read from a PCD, with which of the optional fields the file had.
+struct PcdCloud {
+  Cloud cloud;          ///< x y z always; rgb and label zero when the file lacks them
+  bool has_rgb = false;
+  bool has_label = false;
+};
+
+/// Reads a PCD (ascii, binary or binary_compressed) from `path`, or stdin for "-". Throws Error
+/// with a one-line message naming the file and the problem when it is missing, unreadable,
+/// malformed, truncated or has no x y z fields. Field types are converted (label may be any
+/// integer or float type; rgb may be packed as F 4 or U 4, "rgb" or "rgba").
+PcdCloud read_pcd(const std::string& path);
+
+/// Parses an in-memory PCD; `name` is used in error messages. Same checks as read_pcd.
+PcdCloud parse_pcd(const std::string& bytes, const std::string& name);
+
+enum class PcdFormat { ascii, binary, binary_compressed };
+
+/// Writes the fields x y z [rgb] [label] to `path`, or stdout for "-". A file is written under a
+/// temporary name in the same directory and renamed into place, so a crash never leaves half of
+/// it. Throws Error on failure.
+void write_pcd(const std::string& path, const Cloud& cloud, bool with_rgb, bool with_label,
+               PcdFormat format = PcdFormat::binary);
+
+/// Writes `bytes` to `path` (stdout for "-") through a temporary file and a rename.
+void write_file_atomic(const std::string& path, const std::string& bytes);
+
+/// Reads a whole file, or stdin for "-"; throws Error naming the file when it cannot.
+std::string read_file_bytes(const std::string& path);
+
+}  // namespace unveil

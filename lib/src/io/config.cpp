@@ -1,0 +1,62 @@
+#include "unveil/io/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+
+#include "unveil/io/error.hpp"
+#include "unveil/io/pcd.hpp"
+
+namespace unveil {
+
+namespace {
+double as_number(const YAML::Node& node, const std::string& name, const std::string& key) {
+  if (!node.IsScalar()) throw Error(name + ": " + key + " must be a number");
+  try {
+    const double v = node.as<double>();
+    if (!std::isfinite(v)) throw Error(name + ": " + key + " must be finite");
+    return v;
+  } catch (const YAML::Exception&) {
+    throw Error(name + ": " + key + " = '" + node.Scalar() + "' is not a number");
+  }
+}
+}  // namespace
+
+void apply_control_yaml_text(const std::string& text, const std::string& name, ControlParams& params,
+                             std::optional<Eigen::Vector3d>* roi) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw Error(name + ": malformed YAML: " + e.msg);
+  }
+  if (root.IsNull()) return;  // an empty file sets nothing
+  if (!root.IsMap()) throw Error(name + ": expected a mapping of parameter names to values");
+  struct Field { const char* key; double* dst; };
+  const Field fields[] = {{"d_c", &params.d_c},           {"d_0", &params.d_0},
+                          {"k", &params.k},               {"k_p", &params.k_p},
+                          {"k_o", &params.k_o},           {"roi_radius", &params.roi_radius},
+                          {"r_hat_min", &params.r_hat_min}, {"lever_min", &params.lever_min}};
+  for (const auto& kv : root) {
+    std::string key;
+    try { key = kv.first.as<std::string>(); } catch (const YAML::Exception&) { throw Error(name + ": a key is not a string"); }
+    bool known = false;
+    for (const Field& f : fields) {
+      if (key == f.key) { *f.dst = as_number(kv.second, name, key); known = true; }
+    }
+    if (key == "roi" && roi != nullptr) {
+      const YAML::Node& v = kv.second;
+      if (!v.IsSequence() || v.size() != 3) throw Error(name + ": roi must be a list of 3 numbers [x, y, z]");
+      *roi = Eigen::Vector3d(as_number(v[0], name, "roi[0]"), as_number(v[1], name, "roi[1]"),
+                             as_number(v[2], name, "roi[2]"));
+      known = true;
+    }
+    if (!known) throw Error(name + ": unknown key '" + key + "'");
+  }
+}
+
+void apply_control_yaml(const std::string& path, ControlParams& params, std::optional<Eigen::Vector3d>* roi) {
+  apply_control_yaml_text(read_file_bytes(path), path, params, roi);
+}
+
+}  // namespace unveil

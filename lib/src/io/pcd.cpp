@@ -1,0 +1,311 @@
+#include "unveil/io/pcd.hpp"
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/conversions.h>
+#include <pcl/io/pcd_io.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <sstream>
+
+#include "unveil/io/error.hpp"
+
+namespace unveil {
+
+namespace {
+
+std::string display_name(const std::string& path) { return path == "-" ? "<stdin>" : path; }
+
+std::vector<std::string> split_ws(const std::string& line) {
+  std::istringstream is(line);
+  return {std::istream_iterator<std::string>(is), std::istream_iterator<std::string>()};
+}
+
+bool parse_uint(const std::string& s, std::uint64_t& v) {
+  if (s.empty() || s.size() > 12) return false;
+  v = 0;
+  for (char c : s) {
+    if (c < '0' || c > '9') return false;
+    v = v * 10 + static_cast<std::uint64_t>(c - '0');
+  }
+  return true;
+}
+
+struct Header {
+  std::vector<std::string> fields;
+  std::vector<std::uint64_t> sizes, counts;
+  std::vector<char> types;
+  std::uint64_t width = 0, height = 1, points = 0;
+  bool has_points = false;
+  std::string data;
+  std::size_t data_offset = 0;
+};
+
+// Our own reading of the header: every check PCL skips before it trusts the numbers.
+Header check_header(const std::string& bytes, const std::string& name) {
+  auto fail = [&](const std::string& what) -> Header { throw Error(name + ": not a valid PCD file: " + what); };
+  if (bytes.empty()) fail("the file is empty");
+  Header h;
+  std::size_t pos = 0;
+  bool have_fields = false, have_size = false, have_type = false, have_width = false;
+  for (int line_no = 0; pos < bytes.size() && line_no < 64; ++line_no) {
+    std::size_t eol = bytes.find('\n', pos);
+    if (eol == std::string::npos) eol = bytes.size();
+    std::string line = bytes.substr(pos, eol - pos);
+    pos = eol + 1;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    for (char c : line)
+      if (static_cast<unsigned char>(c) < 9 || (static_cast<unsigned char>(c) > 13 && static_cast<unsigned char>(c) < 32))
+        fail("binary bytes in the header");
+    if (line.empty() || line[0] == '#') continue;
+    const auto tok = split_ws(line);
+    if (tok.empty()) continue;
+    const std::string& key = tok[0];
+    const std::vector<std::string> rest(tok.begin() + 1, tok.end());
+    if (key == "VERSION" || key == "VIEWPOINT") continue;
+    if (key == "FIELDS" || key == "COLUMNS") {
+      h.fields = rest; have_fields = true;
+    } else if (key == "SIZE" || key == "COUNT") {
+      auto& dst = key == "SIZE" ? h.sizes : h.counts;
+      for (const auto& t : rest) {
+        std::uint64_t v = 0;
+        if (!parse_uint(t, v) || v == 0 || v > 1024) fail(key + " has a bad value '" + t + "'");
+        dst.push_back(v);
+      }
+      if (key == "SIZE") have_size = true;
+    } else if (key == "TYPE") {
+      for (const auto& t : rest) {
+        if (t.size() != 1 || (t[0] != 'F' && t[0] != 'I' && t[0] != 'U')) fail("TYPE has a bad value '" + t + "'");
+        h.types.push_back(t[0]);
+      }
+      have_type = true;
+    } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
+      std::uint64_t v = 0;
+      if (rest.size() != 1 || !parse_uint(rest[0], v)) fail(key + " is not a non-negative integer");
+      if (key == "WIDTH") { h.width = v; have_width = true; }
+      if (key == "HEIGHT") h.height = v;
+      if (key == "POINTS") { h.points = v; h.has_points = true; }
+    } else if (key == "DATA") {
+      if (rest.size() != 1) fail("DATA needs one of ascii, binary, binary_compressed");
+      h.data = rest[0];
+      h.data_offset = std::min(pos, bytes.size());
+      break;
+    } else {
+      fail("unknown header line '" + key + "'");
+    }
+  }
+  if (h.data.empty()) fail("no DATA line");
+  if (h.data != "ascii" && h.data != "binary" && h.data != "binary_compressed")
+    fail("DATA '" + h.data + "' is not ascii, binary or binary_compressed");
+  if (!have_fields || h.fields.empty()) fail("no FIELDS line");
+  if (!have_size || !have_type) fail("no SIZE or TYPE line");
+  if (!have_width) fail("no WIDTH line");
+  const std::size_t nf = h.fields.size();
+  if (h.counts.empty()) h.counts.assign(nf, 1);
+  if (h.sizes.size() != nf || h.types.size() != nf || h.counts.size() != nf)
+    fail("FIELDS, SIZE, TYPE and COUNT have different lengths");
+  for (std::size_t i = 0; i < nf; ++i) {
+    const auto s = h.sizes[i];
+    const bool ok = (h.types[i] == 'F' && (s == 4 || s == 8)) || (h.types[i] != 'F' && (s == 1 || s == 2 || s == 4 || s == 8));
+    if (!ok) fail("field '" + h.fields[i] + "' has an unsupported TYPE/SIZE pair");
+  }
+  if (h.height == 0 && h.width != 0) fail("HEIGHT is 0");
+  if (h.width > 100000000 || h.height > 100000000 || h.width * h.height > 200000000ULL)
+    fail("WIDTH x HEIGHT is too large");
+  if (!h.has_points) h.points = h.width * h.height;
+  if (h.points != h.width * h.height) fail("POINTS differs from WIDTH x HEIGHT");
+  std::uint64_t point_step = 0;
+  for (std::size_t i = 0; i < nf; ++i) point_step += h.sizes[i] * h.counts[i];
+  const std::uint64_t body = bytes.size() - h.data_offset;
+  const std::uint64_t need = point_step * h.points;
+  if (h.data == "binary" && body < need)
+    fail("truncated binary data (" + std::to_string(body) + " of " + std::to_string(need) + " bytes)");
+  if (h.data == "binary_compressed" && h.points > 0) {
+    if (body < 8) fail("truncated binary_compressed data (no size words)");
+    std::uint32_t sizes[2];
+    std::memcpy(sizes, bytes.data() + h.data_offset, 8);
+    if (sizes[0] > body - 8) fail("truncated binary_compressed data");
+    if (sizes[1] != need) fail("binary_compressed data decompresses to the wrong size");
+    // LZF expands at most ~132x; anything claiming more is corrupt.
+    if (static_cast<std::uint64_t>(sizes[1]) > 200ULL * sizes[0] + 1024) fail("corrupt binary_compressed sizes");
+  }
+  return h;
+}
+
+int field_index(const pcl::PCLPointCloud2& c, const char* name) {
+  for (std::size_t i = 0; i < c.fields.size(); ++i)
+    if (c.fields[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+double read_as_double(const std::uint8_t* p, std::uint8_t datatype) {
+  switch (datatype) {
+    case pcl::PCLPointField::INT8: { std::int8_t v; std::memcpy(&v, p, 1); return v; }
+    case pcl::PCLPointField::UINT8: { std::uint8_t v; std::memcpy(&v, p, 1); return v; }
+    case pcl::PCLPointField::INT16: { std::int16_t v; std::memcpy(&v, p, 2); return v; }
+    case pcl::PCLPointField::UINT16: { std::uint16_t v; std::memcpy(&v, p, 2); return v; }
+    case pcl::PCLPointField::INT32: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
+    case pcl::PCLPointField::UINT32: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
+    case pcl::PCLPointField::FLOAT32: { float v; std::memcpy(&v, p, 4); return v; }
+    case pcl::PCLPointField::FLOAT64: { double v; std::memcpy(&v, p, 8); return v; }
+#if defined(PCL_VERSION_COMPARE)
+#if PCL_VERSION_COMPARE(>=, 1, 12, 0)
+    case pcl::PCLPointField::INT64: { std::int64_t v; std::memcpy(&v, p, 8); return static_cast<double>(v); }
+    case pcl::PCLPointField::UINT64: { std::uint64_t v; std::memcpy(&v, p, 8); return static_cast<double>(v); }
+#endif
+#endif
+    default: return 0.0;
+  }
+}
+
+}  // namespace
+
+std::string read_file_bytes(const std::string& path) {
+  if (path == "-") {
+    std::ostringstream os;
+    os << std::cin.rdbuf();
+    return os.str();
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open (" + std::strerror(errno) + ")");
+  std::ostringstream os;
+  os << in.rdbuf();
+  if (in.bad()) throw Error(path + ": read error");
+  return os.str();
+}
+
+PcdCloud parse_pcd(const std::string& bytes, const std::string& name) {
+  const Header h = check_header(bytes, name);
+  pcl::PCLPointCloud2 c2;
+  pcl::PCDReader reader;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int version = 0, data_type = 0;
+  unsigned int data_idx = 0;
+  std::istringstream hs(bytes);
+  if (reader.readHeader(hs, c2, origin, orientation, version, data_type, data_idx) < 0)
+    throw Error(name + ": not a valid PCD file: PCL cannot read the header");
+  if (c2.width * c2.height > 0) {
+    int rc = 0;
+    if (data_type == 0) {
+      std::istringstream body(bytes);
+      body.seekg(data_idx);
+      rc = reader.readBodyASCII(body, c2, version);
+    } else {
+      rc = reader.readBodyBinary(reinterpret_cast<const unsigned char*>(bytes.data()), c2, version,
+                                 data_type == 2, data_idx);
+    }
+    if (rc < 0) throw Error(name + ": not a valid PCD file: PCL cannot read the data");
+  }
+  (void)h;
+  const int ix = field_index(c2, "x"), iy = field_index(c2, "y"), iz = field_index(c2, "z");
+  if (ix < 0 || iy < 0 || iz < 0) throw Error(name + ": the PCD has no x y z fields");
+  int irgb = field_index(c2, "rgb");
+  if (irgb < 0) irgb = field_index(c2, "rgba");
+  const int ilabel = field_index(c2, "label");
+  PcdCloud out;
+  out.has_rgb = irgb >= 0;
+  out.has_label = ilabel >= 0;
+  if (out.has_rgb && c2.fields[irgb].datatype != pcl::PCLPointField::FLOAT32 &&
+      c2.fields[irgb].datatype != pcl::PCLPointField::UINT32 && c2.fields[irgb].datatype != pcl::PCLPointField::INT32)
+    throw Error(name + ": field rgb must be a 4-byte field");
+  const std::size_t n = static_cast<std::size_t>(c2.width) * c2.height;
+  if (c2.data.size() < n * c2.point_step) throw Error(name + ": not a valid PCD file: data shorter than the header says");
+  out.cloud.resize(n);
+  out.cloud.width = c2.width;
+  out.cloud.height = c2.height;
+  out.cloud.is_dense = c2.is_dense != 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::uint8_t* base = c2.data.data() + k * c2.point_step;
+    Point& p = out.cloud.points[k];
+    p.x = static_cast<float>(read_as_double(base + c2.fields[ix].offset, c2.fields[ix].datatype));
+    p.y = static_cast<float>(read_as_double(base + c2.fields[iy].offset, c2.fields[iy].datatype));
+    p.z = static_cast<float>(read_as_double(base + c2.fields[iz].offset, c2.fields[iz].datatype));
+    p.rgba = 0;
+    if (out.has_rgb) std::memcpy(&p.rgba, base + c2.fields[irgb].offset, 4);
+    p.label = 0;
+    if (out.has_label) {
+      const double l = read_as_double(base + c2.fields[ilabel].offset, c2.fields[ilabel].datatype);
+      p.label = (l >= 0.0 && l < 4294967296.0) ? static_cast<std::uint32_t>(l) : 0u;
+    }
+  }
+  return out;
+}
+
+PcdCloud read_pcd(const std::string& path) { return parse_pcd(read_file_bytes(path), display_name(path)); }
+
+void write_file_atomic(const std::string& path, const std::string& bytes) {
+  if (path == "-") {
+    std::cout.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    std::cout.flush();
+    if (!std::cout) throw Error("<stdout>: write failed");
+    return;
+  }
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw Error(path + ": cannot write (" + std::strerror(errno) + ")");
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.flush();
+    if (!out) { std::remove(tmp.c_str()); throw Error(path + ": write failed"); }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    std::remove(tmp.c_str());
+    throw Error(path + ": cannot rename into place (" + std::strerror(errno) + ")");
+  }
+}
+
+namespace {
+template <typename PointT>
+pcl::PCLPointCloud2 to_blob(const Cloud& cloud) {
+  pcl::PointCloud<PointT> typed;
+  pcl::copyPointCloud(cloud, typed);
+  pcl::PCLPointCloud2 blob;
+  pcl::toPCLPointCloud2(typed, blob);
+  return blob;
+}
+}  // namespace
+
+void write_pcd(const std::string& path, const Cloud& cloud, bool with_rgb, bool with_label, PcdFormat format) {
+  pcl::PCLPointCloud2 blob;
+  if (with_rgb && with_label) blob = to_blob<pcl::PointXYZRGBL>(cloud);
+  else if (with_rgb) blob = to_blob<pcl::PointXYZRGB>(cloud);
+  else if (with_label) blob = to_blob<pcl::PointXYZL>(cloud);
+  else blob = to_blob<pcl::PointXYZ>(cloud);
+  std::ostringstream os;
+  pcl::PCDWriter writer;
+  const Eigen::Vector4f origin = Eigen::Vector4f::Zero();
+  const Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
+  if (format == PcdFormat::binary_compressed) {
+    if (writer.writeBinaryCompressed(os, blob, origin, orientation) < 0)
+      throw Error(display_name(path) + ": PCL could not compress the cloud");
+  } else if (format == PcdFormat::binary) {
+    os << writer.generateHeaderBinary(blob, origin, orientation) << "DATA binary\n";
+    os.write(reinterpret_cast<const char*>(blob.data.data()), static_cast<std::streamsize>(blob.data.size()));
+  } else {
+    // PCL's own ascii writer (it prints the packed rgb float as an integer, as its reader expects).
+    const std::string tmp = (path == "-" ? std::string("/tmp/unveil-ascii") : path) + ".tmp." + std::to_string(::getpid());
+    if (writer.writeASCII(tmp, blob, origin, orientation, 9) < 0) {
+      std::remove(tmp.c_str());
+      throw Error(display_name(path) + ": cannot write");
+    }
+    if (path != "-") {
+      if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+        std::remove(tmp.c_str());
+        throw Error(path + ": cannot rename into place (" + std::strerror(errno) + ")");
+      }
+      return;
+    }
+    const std::string bytes = read_file_bytes(tmp);
+    std::remove(tmp.c_str());
+    write_file_atomic("-", bytes);
+    return;
+  }
+  write_file_atomic(path, os.str());
+}
+
+}  // namespace unveil

@@ -1,0 +1,74 @@
+#include "support.hpp"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace test {
+
+namespace fs = std::filesystem;
+
+namespace {
+std::string slurp(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+struct TempRoot {
+  std::string path;
+  TempRoot() {
+    std::string tmpl = (fs::temp_directory_path() / "unveil-test-XXXXXX").string();
+    path = ::mkdtemp(tmpl.data());
+  }
+  ~TempRoot() { std::error_code ec; fs::remove_all(path, ec); }
+};
+TempRoot& root() { static TempRoot r; return r; }
+}  // namespace
+
+std::string temp_dir() {
+  static int counter = 0;
+  const std::string d = root().path + "/" + std::to_string(++counter);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string source_path(const std::string& relative) { return std::string(UNVEIL_SOURCE_DIR) + "/" + relative; }
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+}
+
+RunResult run_shell(const std::string& command, const std::string& stdin_text) {
+  const std::string d = temp_dir();
+  const std::string in = d + "/stdin", out = d + "/stdout", err = d + "/stderr";
+  write_text(in, stdin_text);
+  const std::string full = "UNVEIL='" + std::string(UNVEIL_EXE) + "'; export UNVEIL; ( " + command + " ) < '" + in +
+                           "' > '" + out + "' 2> '" + err + "'";
+  const int status = std::system(full.c_str());
+  RunResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+RunResult run_unveil(const std::string& args, const std::string& stdin_text) {
+  return run_shell("\"$UNVEIL\" " + args, stdin_text);
+}
+
+unveil::Points random_points(std::mt19937& rng, std::size_t n, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  unveil::Points pts;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (std::size_t i = 0; i < n; ++i)
+    pts.emplace_back(lo.x() + (hi.x() - lo.x()) * u(rng), lo.y() + (hi.y() - lo.y()) * u(rng),
+                     lo.z() + (hi.z() - lo.z()) * u(rng));
+  return pts;
+}
+
+}  // namespace test
