@@ -1,0 +1,94 @@
+// The UR5e kinematic stepper: q_dot = J^+(q) u_c (Section III and VI of the paper), with the
+// safety a real arm needs around it (MoveIt Servo and ur_rtde are the references for behaviour):
+// damped least squares near singularities, one speed-scaling factor for all joints, position
+// limits with a margin, rejection of non-finite input, and dropping a stale v_c2.
+// No exceptions on this path: every call returns a StepResult with a status.
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "unveil/control/types.hpp"
+#include "unveil/robot/ur5e.hpp"
+
+namespace unveil {
+
+/// What to do when v_c2 (the camera-rate term of eq. (1)) is older than the timeout.
+enum class StalePolicy {
+  continue_on_v_c1,  ///< drop v_c2 (use 0) and keep moving on v_c1 alone
+  stop,              ///< hold the arm still until a fresh v_c2 arrives
+};
+
+struct StepperParams {
+  /// Joint speed limit of every joint [rad/s]; UR5e: 180 deg/s on each joint.
+  JointVector max_joint_speed = JointVector::Constant(3.14159265358979323846);
+  /// Hard position limits [rad]: UR5e +-360 deg, the elbow +-180 deg in practice.
+  JointVector q_min = (JointVector() << -2, -2, -1, -2, -2, -2).finished() * 3.14159265358979323846;
+  JointVector q_max = (JointVector() << 2, 2, 1, 2, 2, 2).finished() * 3.14159265358979323846;
+  /// Motion stops this far inside each hard limit [rad] (about 1.1 deg).
+  double limit_margin = 0.02;
+  /// Damped least squares: below this smallest singular value of J_cam the arm counts as near a
+  /// singularity and the damping grows, lambda^2 = damping_max^2 (1 - (sigma_min/threshold)^2).
+  double singular_threshold = 0.04;
+  /// Damping lambda reached at an exact singularity (sigma_min = 0).
+  double damping_max = 0.04;
+  /// v_c2 older than this is stale [s]: 3 camera periods at 15 fps (67 ms, Section VI).
+  double v_c2_timeout = 0.2;
+  StalePolicy stale_policy = StalePolicy::continue_on_v_c1;
+
+  /// Empty when usable; otherwise one line naming the field and the bad value.
+  std::string validate() const;
+};
+
+enum class StepStatus { ok, scaled, near_singularity, at_limit, invalid };
+/// "ok", "scaled", "near_singularity", "at_limit", "invalid".
+const char* to_string(StepStatus s);
+
+struct StepResult {
+  /// The most important of the flags below: invalid > at_limit > near_singularity > scaled > ok.
+  StepStatus status = StepStatus::ok;
+  JointVector q = JointVector::Zero();     ///< joint state after the step (the input q when held)
+  JointVector qdot = JointVector::Zero();  ///< joint velocity applied over the step [rad/s]
+  double scale = 1.0;                      ///< speed-scaling factor applied to the whole q_dot, in (0, 1]
+  bool invalid = false;           ///< non-finite or out-of-range input, or bad params: held still
+  bool near_singularity = false;  ///< sigma_min(J_cam) < singular_threshold: damping active
+  bool scaled = false;            ///< scale < 1
+  bool at_limit = false;          ///< some joints stopped at their position limit (see limited_joints)
+  bool v_c2_stale = false;        ///< v_c2 was older than the timeout and dropped
+  bool stopped = false;           ///< held still because of StalePolicy::stop
+  std::uint8_t limited_joints = 0;  ///< bit i set: joint i was stopped at a limit
+  double sigma_min = 0.0;         ///< smallest singular value of J_cam at q
+  double damping = 0.0;           ///< lambda used
+  const char* reason = "";        ///< for invalid: which input was rejected (static text)
+};
+
+class Stepper {
+ public:
+  /// Does not validate: an invalid params set makes every step() return invalid (see validate()).
+  explicit Stepper(Ur5e model = Ur5e(), StepperParams params = {});
+
+  const Ur5e& model() const { return model_; }
+  const StepperParams& params() const { return params_; }
+
+  /// One step: q_dot = J_cam^+(q) u_c with damped least squares, scaled to the speed limits,
+  /// stopped at the position limits, integrated as q + q_dot dt. u_c is the camera body twist
+  /// [v; w] (camera frame), eq. (1).
+  StepResult step(const JointVector& q, const Twist& u_c, double dt) const;
+
+  /// The same with u_c = v_c1 + v_c2 (eq. (1)), where v_c2 is dropped when v_c2_age exceeds
+  /// params.v_c2_timeout (then v_c1 alone, or a hold, as params.stale_policy says).
+  StepResult step(const JointVector& q, const Twist& v_c1, const Twist& v_c2, double v_c2_age, double dt) const;
+
+  /// True when a v_c2 of this age must be dropped (age > timeout, or not finite).
+  bool v_c2_is_stale(double v_c2_age) const;
+
+  /// The damped least-squares joint velocity for u_c at q, before any limit, and its
+  /// singularity diagnostics (sigma_min, damping, near_singularity).
+  JointVector dls_qdot(const JointVector& q, const Twist& u_c, StepResult* diag = nullptr) const;
+
+ private:
+  Ur5e model_;
+  StepperParams params_;
+  std::string params_error_;
+};
+
+}  // namespace unveil

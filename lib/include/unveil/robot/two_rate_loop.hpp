@@ -1,0 +1,93 @@
+// The two rates of Section VI as one loop object. Every robot cycle (2 ms):
+//   v_c1 = eq. (3) from the current FK, for the ROI centre given in the base (world) frame;
+//   v_c2 = the latest sample that has *arrived* (sample-and-hold), dropped when stale;
+//   u_c  = v_c1 + v_c2, eq. (1), low-pass filtered (pole a = -2.5 on the robot, Section VI);
+//   q   <- Stepper::step(q, u_c filtered, dt).
+// v_c2 comes at the camera rate (15 fps, ~67 ms) with a latency: submit_v_c2() records it with the
+// time its frame was captured and the time its computation finishes; it is used from that arrival
+// time on, and its age (for the stale timeout) counts from the capture time.
+// Nothing here throws once constructed; the closed-loop simulation drives it with step(t).
+#pragma once
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <deque>
+#include <string>
+
+#include "unveil/control/filters.hpp"
+#include "unveil/control/params.hpp"
+#include "unveil/robot/stepper.hpp"
+
+namespace unveil {
+
+struct TwoRateLoopParams {
+  double robot_period = 0.002;   ///< robot control cycle [s], Section VI
+  double low_pass_pole = -2.5;   ///< pole a of the low-pass filter on u_c [1/s], Section VI
+  ControlParams control;         ///< k_p, k_o, ROI radius of eq. (2)-(4) (the rest is unused here)
+  StepperParams stepper;         ///< limits, damping, v_c2 timeout and stale policy
+
+  /// Empty when usable; otherwise one line naming the field and the bad value.
+  std::string validate() const;
+};
+
+/// What one robot cycle did.
+struct LoopStep {
+  double t = 0.0;                                         ///< time at the end of the cycle [s]
+  Eigen::Isometry3d T_base_cam = Eigen::Isometry3d::Identity();  ///< camera pose v_c1 was computed at
+  Eigen::Vector3d p_cam_roi = Eigen::Vector3d::Zero();    ///< ROI centre p_r in the camera frame
+  Twist v_c1 = Twist::Zero();                             ///< eq. (3)
+  Twist v_c2 = Twist::Zero();                             ///< held v_c2 actually used (0 if stale)
+  Twist u_c = Twist::Zero();                              ///< v_c1 + v_c2, eq. (1), before the filter
+  Twist u_c_filtered = Twist::Zero();                     ///< what was sent to the stepper
+  double v_c2_age = 0.0;                                  ///< age of the held v_c2 [s] (inf: none yet)
+  StepResult result;                                      ///< the stepper's result (q after the cycle)
+};
+
+class TwoRateLoop {
+ public:
+  /// Starts at time t0 with the arm at q0, filter at rest and no v_c2 yet. Until the first v_c2
+  /// arrives, v_c2 = 0 (no OOI visible, Section IV); if none arrives within the timeout after t0
+  /// that counts as a stale (dropped) camera stream. Throws std::invalid_argument on bad params.
+  TwoRateLoop(const Ur5e& model, const TwoRateLoopParams& params, const JointVector& q0,
+              const Eigen::Vector3d& p_base_roi, double t0 = 0.0);
+
+  /// Sets the ROI centre 0p_r in the base frame.
+  void set_roi_centre(const Eigen::Vector3d& p_base_roi) { p_base_roi_ = p_base_roi; }
+
+  /// A v_c2 computed from the frame captured at capture_time, available at arrival_time
+  /// (>= capture_time). Samples whose arrival is in the future wait; an arrived sample replaces
+  /// the held one only if its capture is newer. Returns false (and drops it) when the times are not
+  /// finite or arrival_time < capture_time.
+  bool submit_v_c2(const Twist& v_c2, double capture_time, double arrival_time);
+
+  /// Advances to time t (dt = t - time()). With dt not finite and positive the arm holds still and
+  /// the result says invalid.
+  LoopStep step(double t);
+  /// Advances by one robot period.
+  LoopStep step() { return step(t_ + params_.robot_period); }
+
+  double time() const { return t_; }
+  const JointVector& q() const { return q_; }
+  Eigen::Isometry3d T_base_cam() const { return stepper_.model().fk_cam(q_); }
+  const Twist& u_c_filtered() const { return filter_.output(); }
+  const TwoRateLoopParams& params() const { return params_; }
+  const Stepper& stepper() const { return stepper_; }
+
+ private:
+  struct Pending {
+    Twist v_c2;
+    double capture_time;
+    double arrival_time;
+  };
+  TwoRateLoopParams params_;
+  Stepper stepper_;
+  LowPassFilter filter_;
+  SampleHold hold_;
+  double held_capture_time_;
+  std::deque<Pending> pending_;
+  JointVector q_;
+  Eigen::Vector3d p_base_roi_;
+  double t_;
+  double t0_;
+};
+
+}  // namespace unveil

@@ -1,0 +1,178 @@
+#include "unveil/robot/stepper.hpp"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace unveil {
+
+namespace {
+std::string bad(const std::string& field, double value, const char* must) {
+  std::ostringstream os;
+  os.precision(17);
+  os << field << " = " << value << ": must be " << must;
+  return os.str();
+}
+
+StepResult held(const JointVector& q, const char* reason) {
+  StepResult r;
+  r.status = StepStatus::invalid;
+  r.invalid = true;
+  r.q = q;
+  r.qdot.setZero();
+  r.reason = reason;
+  return r;
+}
+
+void settle_status(StepResult& r) {
+  if (r.invalid) r.status = StepStatus::invalid;
+  else if (r.at_limit) r.status = StepStatus::at_limit;
+  else if (r.near_singularity) r.status = StepStatus::near_singularity;
+  else if (r.scaled) r.status = StepStatus::scaled;
+  else r.status = StepStatus::ok;
+}
+}  // namespace
+
+std::string StepperParams::validate() const {
+  for (int i = 0; i < 6; ++i) {
+    const std::string j = "[" + std::to_string(i) + "]";
+    if (!std::isfinite(max_joint_speed(i)) || max_joint_speed(i) <= 0.0)
+      return bad("max_joint_speed" + j, max_joint_speed(i), "finite and positive");
+    if (!std::isfinite(q_min(i))) return bad("q_min" + j, q_min(i), "finite");
+    if (!std::isfinite(q_max(i))) return bad("q_max" + j, q_max(i), "finite");
+    if (q_max(i) - q_min(i) <= 2.0 * limit_margin)
+      return bad("q_max" + j, q_max(i), "larger than q_min + 2 limit_margin");
+  }
+  if (!std::isfinite(limit_margin) || limit_margin < 0.0) return bad("limit_margin", limit_margin, "finite and >= 0");
+  if (!std::isfinite(singular_threshold) || singular_threshold <= 0.0)
+    return bad("singular_threshold", singular_threshold, "finite and positive");
+  if (!std::isfinite(damping_max) || damping_max <= 0.0) return bad("damping_max", damping_max, "finite and positive");
+  if (std::isnan(v_c2_timeout) || v_c2_timeout <= 0.0) return bad("v_c2_timeout", v_c2_timeout, "positive");
+  return {};
+}
+
+const char* to_string(StepStatus s) {
+  switch (s) {
+    case StepStatus::ok: return "ok";
+    case StepStatus::scaled: return "scaled";
+    case StepStatus::near_singularity: return "near_singularity";
+    case StepStatus::at_limit: return "at_limit";
+    case StepStatus::invalid: return "invalid";
+  }
+  return "invalid";
+}
+
+Stepper::Stepper(Ur5e model, StepperParams params)
+    : model_(std::move(model)), params_(std::move(params)), params_error_(params_.validate()) {}
+
+bool Stepper::v_c2_is_stale(double v_c2_age) const {
+  return !(v_c2_age <= params_.v_c2_timeout);  // NaN counts as stale
+}
+
+JointVector Stepper::dls_qdot(const JointVector& q, const Twist& u_c, StepResult* diag) const {
+  // q_dot = J^+(q) u_c (Section III) with J = J_cam, the body Jacobian of the camera, since u_c is
+  // the camera body twist. J^+ is the damped least-squares inverse
+  //   J^+ = sum_i sigma_i / (sigma_i^2 + lambda^2) v_i u_i'
+  // with the damping growing as the smallest singular value drops below the threshold eps:
+  //   lambda^2 = 0 for sigma_min >= eps,  lambda_max^2 (1 - (sigma_min / eps)^2) below
+  // (Nakamura-Hanafusa / Chiaverini). With lambda_max = eps, every gain is <= 1 / eps.
+  const Jacobian6 J_cam = model_.jacobian_cam(q);
+  const Eigen::JacobiSVD<Jacobian6> svd(J_cam, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  const Eigen::Matrix<double, 6, 1> sigma = svd.singularValues();
+  const double sigma_min = sigma(5);
+  const double eps = params_.singular_threshold;
+  double lambda2 = 0.0;
+  if (sigma_min < eps) {
+    const double ratio = sigma_min / eps;
+    lambda2 = params_.damping_max * params_.damping_max * (1.0 - ratio * ratio);
+  }
+  const Eigen::Matrix<double, 6, 1> ut_u = svd.matrixU().transpose() * u_c;
+  Eigen::Matrix<double, 6, 1> coeff;
+  for (int i = 0; i < 6; ++i) {
+    const double denom = sigma(i) * sigma(i) + lambda2;
+    coeff(i) = denom > 0.0 ? sigma(i) / denom * ut_u(i) : 0.0;
+  }
+  if (diag) {
+    diag->sigma_min = sigma_min;
+    diag->damping = std::sqrt(lambda2);
+    diag->near_singularity = sigma_min < eps;
+  }
+  return svd.matrixV() * coeff;
+}
+
+StepResult Stepper::step(const JointVector& q, const Twist& u_c, double dt) const {
+  if (!params_error_.empty()) return held(q, "stepper parameters are invalid");
+  if (!q.allFinite()) return held(q, "joint state is not finite");
+  if (!u_c.allFinite()) return held(q, "twist is not finite");
+  if (!std::isfinite(dt) || dt <= 0.0) return held(q, "dt is not finite and positive");
+  for (int i = 0; i < 6; ++i)
+    if (q(i) < params_.q_min(i) || q(i) > params_.q_max(i)) return held(q, "joint state is outside the position limits");
+
+  StepResult r;
+  JointVector qdot = dls_qdot(q, u_c, &r);
+  if (!qdot.allFinite()) return held(q, "joint velocity is not finite");
+
+  // Uniform speed scaling: one factor for all joints keeps the direction of the camera motion.
+  double scale = 1.0;
+  for (int i = 0; i < 6; ++i) {
+    const double speed = std::abs(qdot(i));
+    if (speed > params_.max_joint_speed(i)) scale = std::min(scale, params_.max_joint_speed(i) / speed);
+  }
+  qdot *= scale;
+  r.scale = scale;
+  r.scaled = scale < 1.0;
+
+  // Position limits with a margin: a joint whose motion would cross lo/hi stops at the bound
+  // (or stays put when it is already beyond it); motion back inside is free. Never integrated past.
+  for (int i = 0; i < 6; ++i) {
+    const double lo = params_.q_min(i) + params_.limit_margin;
+    const double hi = params_.q_max(i) - params_.limit_margin;
+    const double next = q(i) + qdot(i) * dt;
+    if (qdot(i) > 0.0 && next > hi) {
+      qdot(i) = q(i) < hi ? (hi - q(i)) / dt : 0.0;
+      r.limited_joints |= static_cast<std::uint8_t>(1u << i);
+    } else if (qdot(i) < 0.0 && next < lo) {
+      qdot(i) = q(i) > lo ? (lo - q(i)) / dt : 0.0;
+      r.limited_joints |= static_cast<std::uint8_t>(1u << i);
+    }
+  }
+  r.at_limit = r.limited_joints != 0;
+  r.qdot = qdot;
+  r.q = q + qdot * dt;
+  for (int i = 0; i < 6; ++i) {  // exact landing on a bound, whatever the rounding of (hi - q) / dt * dt
+    if (r.limited_joints & (1u << i)) {
+      const double lo = params_.q_min(i) + params_.limit_margin;
+      const double hi = params_.q_max(i) - params_.limit_margin;
+      if (qdot(i) > 0.0) r.q(i) = std::min(r.q(i), hi);
+      if (qdot(i) < 0.0) r.q(i) = std::max(r.q(i), lo);
+    }
+  }
+  settle_status(r);
+  return r;
+}
+
+StepResult Stepper::step(const JointVector& q, const Twist& v_c1, const Twist& v_c2, double v_c2_age,
+                         double dt) const {
+  const bool stale = v_c2_is_stale(v_c2_age);
+  if (stale && params_.stale_policy == StalePolicy::stop) {
+    StepResult r = step(q, Twist::Zero(), dt);  // validates q and dt; zero motion
+    r.v_c2_stale = true;
+    if (!r.invalid) {
+      if (!v_c1.allFinite()) {  // still report a non-finite v_c1
+        r = held(q, "twist is not finite");
+        r.v_c2_stale = true;
+        return r;
+      }
+      r.stopped = true;
+    }
+    return r;
+  }
+  // eq. (1): u_c = v_c1 + v_c2, with a stale v_c2 replaced by 0.
+  const Twist u_c = stale ? v_c1 : Twist(v_c1 + v_c2);
+  StepResult r = step(q, u_c, dt);
+  r.v_c2_stale = stale;
+  return r;
+}
+
+}  // namespace unveil

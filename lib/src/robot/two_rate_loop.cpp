@@ -1,0 +1,110 @@
+#include "unveil/robot/two_rate_loop.hpp"
+
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "unveil/control/roi.hpp"
+
+namespace unveil {
+
+std::string TwoRateLoopParams::validate() const {
+  std::ostringstream os;
+  os.precision(17);
+  if (!std::isfinite(robot_period) || robot_period <= 0.0) {
+    os << "robot_period = " << robot_period << ": must be finite and positive";
+    return os.str();
+  }
+  if (!std::isfinite(low_pass_pole) || low_pass_pole >= 0.0) {
+    os << "low_pass_pole = " << low_pass_pole << ": must be finite and negative";
+    return os.str();
+  }
+  std::string e = control.validate();
+  if (!e.empty()) return "control." + e;
+  e = stepper.validate();
+  if (!e.empty()) return "stepper." + e;
+  return {};
+}
+
+namespace {
+const TwoRateLoopParams& checked(const TwoRateLoopParams& p) {
+  const std::string e = p.validate();
+  if (!e.empty()) throw std::invalid_argument("TwoRateLoopParams: " + e);
+  return p;
+}
+}  // namespace
+
+TwoRateLoop::TwoRateLoop(const Ur5e& model, const TwoRateLoopParams& params, const JointVector& q0,
+                         const Eigen::Vector3d& p_base_roi, double t0)
+    : params_(checked(params)),
+      stepper_(model, params.stepper),
+      filter_(params.low_pass_pole),
+      held_capture_time_(-std::numeric_limits<double>::infinity()),
+      q_(q0),
+      p_base_roi_(p_base_roi),
+      t_(t0),
+      t0_(t0) {}
+
+bool TwoRateLoop::submit_v_c2(const Twist& v_c2, double capture_time, double arrival_time) {
+  if (!std::isfinite(capture_time) || !std::isfinite(arrival_time) || arrival_time < capture_time) return false;
+  // Keep the queue ordered by arrival (computations may finish out of order).
+  auto it = pending_.end();
+  while (it != pending_.begin() && std::prev(it)->arrival_time > arrival_time) --it;
+  pending_.insert(it, Pending{v_c2, capture_time, arrival_time});
+  return true;
+}
+
+LoopStep TwoRateLoop::step(double t) {
+  LoopStep out;
+  out.t = t;
+  const double dt = t - t_;
+
+  // Sample-and-hold of v_c2 (Section VI): every sample that has arrived by t, newest capture wins.
+  while (!pending_.empty() && pending_.front().arrival_time <= t) {
+    const Pending& s = pending_.front();
+    if (s.capture_time > held_capture_time_) {
+      hold_.set(s.v_c2, s.capture_time);
+      held_capture_time_ = s.capture_time;
+    }
+    pending_.pop_front();
+  }
+  // Age counts from the capture; with no sample yet, from the start of the loop.
+  out.v_c2_age = hold_.has_sample() ? hold_.age(t) : t - t0_;
+
+  // v_c1 from the current pose, eq. (3): p_r = 0R_c' (0p_r - 0p_c), the ROI centre in the camera frame.
+  out.T_base_cam = stepper_.model().fk_cam(q_);
+  out.p_cam_roi = out.T_base_cam.inverse() * p_base_roi_;
+  out.v_c1 = roi_velocity(out.p_cam_roi, params_.control);
+
+  const bool stale = stepper_.v_c2_is_stale(out.v_c2_age);
+  out.v_c2 = stale ? Twist::Zero() : hold_.value();
+  out.u_c = out.v_c1 + out.v_c2;  // eq. (1)
+
+  if (!std::isfinite(dt) || dt <= 0.0) {
+    out.result = stepper_.step(q_, filter_.output(), dt);  // invalid: holds
+    out.result.v_c2_stale = stale;
+    out.u_c_filtered = filter_.output();
+    return out;
+  }
+
+  if (stale && params_.stepper.stale_policy == StalePolicy::stop) {
+    filter_.reset();  // the arm stops; it restarts from rest when a fresh v_c2 arrives
+    out.u_c_filtered = filter_.output();
+    out.result = stepper_.step(q_, out.v_c1, out.v_c2, out.v_c2_age, dt);
+  } else if (!out.u_c.allFinite()) {
+    // Reject without poisoning the filter state: the arm holds this cycle.
+    out.result = stepper_.step(q_, out.u_c, dt);
+    out.result.v_c2_stale = stale;
+    out.u_c_filtered = filter_.output();
+  } else {
+    out.u_c_filtered = filter_.step(out.u_c, dt);  // low-pass, pole a (Section VI)
+    out.result = stepper_.step(q_, out.u_c_filtered, dt);
+    out.result.v_c2_stale = stale;
+  }
+  if (!out.result.invalid) q_ = out.result.q;
+  t_ = t;
+  return out;
+}
+
+}  // namespace unveil
