@@ -1,21 +1,23 @@
 # The one library target. Sources are globbed so that each module adds its own .cpp without
 # touching this file; CONFIGURE_DEPENDS re-globs on every build.
 file(GLOB_RECURSE UNVEIL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp")
-add_library(unveil ${UNVEIL_SOURCES})
+# Shared, so that the private dependencies (OpenCV, yaml-cpp, FLANN, nlohmann-json) stay private:
+# an outside project needs only Eigen and OpenMP to link unveil::unveil.
+add_library(unveil SHARED ${UNVEIL_SOURCES})
 add_library(unveil::unveil ALIAS unveil)
 unveil_set_options(unveil)
-set_target_properties(unveil PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME unveil)
+set_target_properties(unveil PROPERTIES EXPORT_NAME unveil VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 target_include_directories(unveil PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # Public: Eigen (control, robot) and PCL's point types (perception). Private: the rest.
 target_link_libraries(unveil
-  PUBLIC Eigen3::Eigen ${PCL_LIBRARIES} OpenMP::OpenMP_CXX
+  PUBLIC Eigen3::Eigen unveil_pcl OpenMP::OpenMP_CXX
   PRIVATE opencv_core opencv_imgproc yaml-cpp nlohmann_json::nlohmann_json PkgConfig::FLANN)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(TARGETS unveil EXPORT unveilTargets
+install(TARGETS unveil unveil_pcl EXPORT unveilTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -37,6 +37,8 @@ std::string temp_dir() {
   return d;
 }
 
+std::string read_file(const std::string& path) { return slurp(path); }
+
 std::string source_path(const std::string& relative) { return std::string(UNVEIL_SOURCE_DIR) + "/" + relative; }
 
 void write_text(const std::string& path, const std::string& text) {

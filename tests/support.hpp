@@ -23,6 +23,7 @@ RunResult run_shell(const std::string& command, const std::string& stdin_text = 
 std::string temp_dir();
 std::string source_path(const std::string& relative);
 void write_text(const std::string& path, const std::string& text);
+std::string read_file(const std::string& path);
 
 /// Random points uniform in a box.
 unveil::Points random_points(std::mt19937& rng, std::size_t n, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);

@@ -10,7 +10,7 @@ RoiTerms roi_terms(const Eigen::Vector3d& p_r, double roi_radius) {
   t.f = p_r.squaredNorm() - roi_radius * roi_radius;  // eq. (2), in the camera frame
   // eq. (4): k = S(z) p_r / |S(z) p_r|, with S(z) p_r = z x p_r = [-p_y, p_x, 0].
   const Eigen::Vector3d zxp(-p_r.y(), p_r.x(), 0.0);
-  const double sin_part = zxp.norm();  // |p_r| sin(theta)
+  const double sin_part = std::hypot(p_r.x(), p_r.y());  // |p_r| sin(theta), no underflow
   const double cos_part = p_r.z();     // |p_r| cos(theta)
   if (sin_part == 0.0 && cos_part == 0.0) return t;  // p_r = 0: nothing to centre on
   t.theta = std::atan2(sin_part, cos_part);            // = acos(z'p_r / |p_r|), eq. (4)
