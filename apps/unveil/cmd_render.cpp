@@ -22,7 +22,7 @@ struct Options {
   std::string noise;
   std::string seed = "0";
   std::string invalid = "zero";
-  std::string intrinsics, range;
+  std::string intrinsics, range, depth_unit;
   std::string every = "1";
   std::string save_scene;
   bool truth = false, ascii = false, compressed = false;
@@ -78,6 +78,7 @@ int run(const Options& o) {
     rp.intrinsics.min_depth = v[0];
     rp.intrinsics.max_depth = v[1];
   }
+  if (!o.depth_unit.empty()) rp.intrinsics.depth_unit = parse_number(o.depth_unit, "--depth-unit");
   if (const std::string e = rp.validate(); !e.empty()) throw Error("bad parameter: " + e);
   const double every_d = parse_number(o.every, "--every");
   if (every_d < 1 || every_d != std::floor(every_d) || every_d > 1e6) throw Error("--every: '" + o.every + "' must be an integer >= 1");
@@ -134,7 +135,8 @@ int run(const Options& o) {
   j["invalid"] = o.invalid;
   const auto& K = rp.intrinsics;
   j["intrinsics"] = {{"fx", K.fx}, {"fy", K.fy}, {"cx", K.cx}, {"cy", K.cy}, {"width", K.width},
-                     {"height", K.height}, {"min_depth", K.min_depth}, {"max_depth", K.max_depth}};
+                     {"height", K.height}, {"min_depth", K.min_depth}, {"max_depth", K.max_depth},
+                     {"depth_unit", K.depth_unit}};
   j["every"] = every;
   j["width"] = out_cloud.width;
   j["height"] = out_cloud.height;
@@ -163,6 +165,7 @@ const Registrar reg(
       sub.add_option("--invalid", o->invalid, "invalid pixels as zero (0,0,0; librealsense) or nan");
       sub.add_option("--intrinsics", o->intrinsics, "FX,FY,CX,CY,WIDTH,HEIGHT (default 910,910,640,360,1280,720)");
       sub.add_option("--range", o->range, "valid depth MIN,MAX [m] (default 0.1,3)");
+      sub.add_option("--depth-unit", o->depth_unit, "depth quantization step [m] (default 0.001, the D435's Z16 unit; 0 = off)");
       sub.add_option("--every", o->every, "keep every N-th point of the organized frame (5 = the paper's undersampling); "
                                           "stays organized (W/N x H) when N divides the width");
       sub.add_flag("--truth", o->truth, "add the label field: 1 on stalk pixels, 0 elsewhere");

@@ -271,6 +271,7 @@ std::string Intrinsics::validate() const {
   if (!(min_depth > 0.0) || !std::isfinite(min_depth)) return bad("intrinsics.min_depth", num(min_depth), "must be > 0");
   if (!(max_depth > min_depth) || !std::isfinite(max_depth))
     return bad("intrinsics.max_depth", num(max_depth), "must be finite and > min_depth (" + num(min_depth) + ")");
+  if (!(depth_unit >= 0.0 && depth_unit <= 0.1)) return bad("intrinsics.depth_unit", num(depth_unit), "must be in [0, 0.1] m");
   return {};
 }
 
@@ -602,6 +603,8 @@ struct VirtualRealSense::Impl {
     const float c = static_cast<float>(rp.noise_c);
     const float bad = rp.invalid == InvalidMode::nan ? std::numeric_limits<float>::quiet_NaN() : 0.0f;
     const NormalTable& gauss = normal_table();
+    const float unit = static_cast<float>(K.depth_unit);
+    const float inv_unit = unit > 0.0f ? 1.0f / unit : 0.0f;
     const std::uint64_t key = mix64(rp.seed * 0x9E3779B97F4A7C15ULL + 0x5851F42D4C957F2DULL);
     for (int v = 0; v < K.height; ++v) {
       const float b = by[v];
@@ -634,6 +637,7 @@ struct VirtualRealSense::Impl {
         const Rgb col = shade(obj.color, 0.45f + 0.6f * cosv);
         float zn = z;
         if (c > 0.0f) zn = z + c * z * z * gauss.sample(mix64(key + i));
+        if (unit > 0.0f) zn = std::max(unit, std::round(zn * inv_unit) * unit);
         pt.x = a * zn;
         pt.y = b * zn;
         pt.z = zn;

@@ -55,7 +55,11 @@ Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& w) {
   return w.cross(a).normalized();
 }
 
-double round_to(double v, double step) { return std::round(v / step) * step; }
+// Rounds to a decimal step (1e-4, 0.01, ...) so that the YAML prints short: round(v * 10^k) / 10^k.
+double round_to(double v, double step) {
+  const double inv = std::round(1.0 / step);
+  return std::round(v * inv) / inv;
+}
 Eigen::Vector3d round_to(const Eigen::Vector3d& v, double step) {
   return Eigen::Vector3d(round_to(v.x(), step), round_to(v.y(), step), round_to(v.z(), step));
 }
@@ -364,7 +368,7 @@ VineScene generate(std::uint64_t seed, bool vary) {
   s.stalk.p0_world = round_to(cane_point(cane, xs) - Eigen::Vector3d(0, 0, 0.8 * cane.radius), 1e-4);
   s.stalk.p1_world = round_to(s.stalk.p0_world + stalk_len * tilt.normalized(), 1e-4);
 
-  s.cluster.top_world = s.stalk.p1_world + Eigen::Vector3d(0, 0, 0.002);
+  s.cluster.top_world = round_to(s.stalk.p1_world + Eigen::Vector3d(0, 0, 0.002), 1e-4);
   s.cluster.axis_world = vary ? round_to(Eigen::Vector3d(rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), -1.0), 1e-4)
                               : Eigen::Vector3d(0.03, 0.0, -1.0);
   s.cluster.length = vary ? round_to(rng.uniform(0.11, 0.17), 1e-4) : 0.14;

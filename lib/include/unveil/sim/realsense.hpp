@@ -27,6 +27,9 @@ struct Intrinsics {
   int width = 1280, height = 720;
   double min_depth = 0.1;  ///< [m]; nearer surfaces still occlude but read as invalid
   double max_depth = 3.0;  ///< [m]
+  /// Depth is reported in steps of this size [m], like the D435's Z16 stream with its default
+  /// depth scale of 1 mm (x and y follow from the quantized z); 0 = not quantized.
+  double depth_unit = 0.001;
   std::string validate() const;
   /// (u, v) of a camera-frame point with z > 0.
   Eigen::Vector2d project(const Eigen::Vector3d& p_cam) const;
@@ -60,8 +63,10 @@ struct GroundTruth {
 
 struct Frame {
   Cloud cloud;  ///< organized width x height, is_dense false; label 1 on stalk pixels, else 0
-  std::vector<float> depth;  ///< noise-free depth z per pixel [m], 0 where nothing is hit
-  std::vector<Kind> kind;    ///< nearest surface per pixel (also where the depth is out of range)
+  std::vector<float> depth;  ///< noise-free depth z of that surface [m], 0 where nothing is hit
+  /// Nearest surface per pixel, also where it reads as invalid for being nearer than min_depth
+  /// (surfaces wholly beyond max_depth are not rendered: `none`).
+  std::vector<Kind> kind;
   GroundTruth truth;
   double ms = 0.0;  ///< wall time of the render
 };
