@@ -1,0 +1,304 @@
+// unveil sim: the random-scene benchmark of Section V (issue 6). Parses, runs the library's
+// benchmark (lib/include/unveil/sim/paper_sim.hpp), prints one JSON object on stdout, and with
+// --out writes one CSV row per scene plus the figures (Fig. 4-like scene, Fig. 5a, Fig. 5b).
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "common.hpp"
+#include "registry.hpp"
+#include "unveil/io/cli_parse.hpp"
+#include "unveil/io/error.hpp"
+#include "unveil/io/pcd.hpp"
+#include "unveil/sim/paper_sim.hpp"
+
+namespace unveil::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Options {
+  std::string preset = "paper";
+  std::string scenes = "100";
+  std::string seed = "1";
+  std::string controller = "paper";
+  std::string jobs = "1";
+  std::string shard;
+  std::string out;
+  bool force = false;
+  bool no_figures = false;
+  std::string dt, t_max, ooi_points, visibility_radius, fov, r_hat_min;
+  std::string calibrate;
+  std::string figure_scene;
+};
+
+std::uint64_t parse_count(const std::string& text, const std::string& what, std::uint64_t min_value) {
+  if (text.empty() || text.size() > 19 || text.find_first_not_of("0123456789") != std::string::npos)
+    throw Error(what + ": '" + text + "' is not a whole number");
+  const std::uint64_t v = std::stoull(text);
+  if (v < min_value) throw Error(what + ": '" + text + "' must be at least " + std::to_string(min_value));
+  return v;
+}
+
+std::string fmt(double v) {
+  if (std::isnan(v)) return "nan";
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+nlohmann::json num_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+std::string csv_header() {
+  return "scene,controller,initial_visible,final_visible,success,settled,duration_s,path_length_m,"
+         "final_distance_roi_m,max_distance_roi_m,stayed_in_roi,end_time_s,steps,v_c2_evaluations,"
+         "clamped_evaluations\n";
+}
+
+std::string csv_row(const SceneResult& r, SimController c) {
+  std::ostringstream os;
+  os << r.index << ',' << controller_name(c) << ',' << fmt(r.initial_visible) << ',' << fmt(r.final_visible) << ','
+     << (r.success ? 1 : 0) << ',' << (r.settled ? 1 : 0) << ',' << fmt(r.duration) << ',' << fmt(r.path_length)
+     << ',' << fmt(r.final_distance_roi) << ',' << fmt(r.max_distance_roi) << ',' << (r.stayed_in_roi ? 1 : 0) << ','
+     << fmt(r.end_time) << ',' << r.steps << ',' << r.v_c2_evaluations << ',' << r.clamped_evaluations << '\n';
+  return os.str();
+}
+
+nlohmann::json vec3(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+/// The figure script: $UNVEIL_SIM_FIGURES, else apps/plots/sim_figures.py next to this source.
+std::string figure_script() {
+  if (const char* env = std::getenv("UNVEIL_SIM_FIGURES")) return env;
+  return (fs::path(__FILE__).parent_path().parent_path() / "plots" / "sim_figures.py").string();
+}
+
+/// A Python 3 with matplotlib: $UNVEIL_PYTHON, else python3 on PATH, else /usr/bin/python3.
+std::string find_python(std::string& tried) {
+  std::vector<std::string> cands;
+  if (const char* env = std::getenv("UNVEIL_PYTHON")) cands.push_back(env);
+  cands.push_back("python3");
+  cands.push_back("/usr/bin/python3");
+  for (const auto& c : cands) {
+    tried += (tried.empty() ? "" : ", ") + c;
+    const std::string cmd = "'" + c + "' -c 'import matplotlib' >/dev/null 2>&1";
+    if (std::system(cmd.c_str()) == 0) return c;
+  }
+  return {};
+}
+
+int run(const Options& o) {
+  if (o.preset != "paper") throw Error("--preset '" + o.preset + "': the only preset is 'paper'");
+  PaperPreset preset;
+  SimParams params;
+  SimController controller;
+  try {
+    controller = parse_controller(o.controller);
+  } catch (const std::exception& e) {
+    throw Error(std::string("--controller: ") + e.what());
+  }
+  if (!o.dt.empty()) params.dt = parse_number(o.dt, "--dt");
+  if (!o.t_max.empty()) params.t_max = parse_number(o.t_max, "--t-max");
+  if (!o.r_hat_min.empty()) params.control.r_hat_min = parse_number(o.r_hat_min, "--r-hat-min");
+  if (!o.ooi_points.empty()) preset.ooi_points = static_cast<int>(parse_count(o.ooi_points, "--ooi-points", 2));
+  if (!o.visibility_radius.empty()) preset.visibility_radius = parse_number(o.visibility_radius, "--visibility-radius");
+  if (!o.fov.empty()) {
+    const auto f = parse_number_list(o.fov, 2, "--fov");
+    preset.fov_x_deg = f[0];
+    preset.fov_y_deg = f[1];
+  }
+  if (const std::string e = preset.validate(); !e.empty()) throw Error("bad preset value: " + e);
+  if (const std::string e = params.validate(); !e.empty()) throw Error("bad parameter: " + e);
+  const std::uint64_t seed = parse_count(o.seed, "--seed", 0);
+
+  if (!o.calibrate.empty()) {  // --calibrate N: the visibility radius for 48.09 % mean initial visibility
+    const std::uint64_t n = parse_count(o.calibrate, "--calibrate", 1);
+    const Calibration c = calibrate_visibility_radius(preset, seed, n);
+    nlohmann::json j;
+    j["preset"] = o.preset;
+    j["seed"] = seed;
+    j["scenes"] = c.scenes;
+    j["ooi_points"] = preset.ooi_points;
+    j["fov_deg"] = {preset.fov_x_deg, preset.fov_y_deg};
+    j["target_initial_visible_mean"] = 0.4809;
+    j["visibility_radius"] = c.visibility_radius;
+    j["initial_visible_mean"] = c.initial_visible_mean;
+    std::cout << j.dump() << std::endl;
+    return 0;
+  }
+
+  const std::uint64_t scenes = parse_count(o.scenes, "--scenes", 1);
+  const int jobs = static_cast<int>(parse_count(o.jobs, "--jobs", 1));
+  std::size_t shard_i = 1, shard_k = 1;
+  if (!o.shard.empty()) {
+    const auto slash = o.shard.find('/');
+    if (slash == std::string::npos) throw Error("--shard '" + o.shard + "': must be I/K, e.g. 2/8");
+    shard_i = parse_count(o.shard.substr(0, slash), "--shard I", 1);
+    shard_k = parse_count(o.shard.substr(slash + 1), "--shard K", 1);
+    if (shard_i > shard_k) throw Error("--shard '" + o.shard + "': I must be between 1 and K");
+  }
+  const auto [first, last] = shard_range(scenes, shard_i, shard_k);
+
+  if (!o.out.empty()) {  // refuse before running, not after
+    std::error_code ec;
+    if (fs::exists(o.out, ec)) {
+      if (!fs::is_directory(o.out, ec)) throw Error("--out " + o.out + ": exists and is not a directory");
+      if (!fs::is_empty(o.out, ec) && !o.force)
+        throw Error("--out " + o.out + ": directory is not empty (use --force to write into it)");
+    }
+    fs::create_directories(o.out, ec);
+    if (ec) throw Error("--out " + o.out + ": cannot create: " + ec.message());
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  double last_print = 0.0;
+  auto progress = [&](std::size_t done, std::size_t total) {
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (el < 3.0 || el - last_print < 2.0) return;
+    last_print = el;
+    const double eta = done > 0 ? el * (total - done) / done : 0.0;
+    std::cerr << "unveil sim: " << done << "/" << total << " scenes, " << fmt(el) << " s elapsed, ~"
+              << static_cast<long>(eta) << " s left" << std::endl;
+  };
+  std::vector<SceneResult> results;
+  try {
+    results = run_benchmark(preset, seed, first, last, controller, params, jobs, progress);
+  } catch (const std::invalid_argument& e) {
+    throw Error(e.what());
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (wall >= 3.0) std::cerr << "unveil sim: " << results.size() << " scenes in " << fmt(wall) << " s" << std::endl;
+
+  const Summary s = summarize(results);
+  nlohmann::json j;
+  j["controller"] = controller_name(controller);
+  j["preset"] = o.preset;
+  j["seed"] = seed;
+  j["scenes"] = s.scenes;
+  j["scenes_total"] = scenes;
+  j["shard"] = std::to_string(shard_i) + "/" + std::to_string(shard_k);
+  j["first_scene"] = first;
+  j["successes"] = s.successes;
+  j["success_rate"] = s.success_rate;
+  j["success_rate_ci95"] = {s.success_rate_ci95.first, s.success_rate_ci95.second};
+  j["initial_visible_mean"] = s.initial_visible_mean;
+  j["final_visible_mean"] = s.final_visible_mean;
+  j["duration_mean_s"] = num_or_null(s.duration_mean_s);
+  j["duration_median_s"] = num_or_null(s.duration_median_s);
+  j["settled"] = s.settled;
+  j["zero_initial"] = s.zero_initial;
+  j["success_rate_visible_start"] = s.success_rate_visible_start;
+  j["success_rate_visible_start_ci95"] = {s.success_rate_visible_start_ci95.first,
+                                          s.success_rate_visible_start_ci95.second};
+  j["path_length_mean_m"] = s.path_length_mean;
+  j["final_distance_roi_mean_m"] = s.final_distance_roi_mean;
+  j["stayed_in_roi_rate"] = s.stayed_in_roi_rate;
+  j["scenes_with_clamping"] = s.scenes_with_clamping;
+  j["v_c2_evaluations_mean"] = s.v_c2_evaluations_mean;
+  j["steps_mean"] = s.steps_mean;
+  j["dt_s"] = params.dt;
+  j["t_max_s"] = params.t_max;
+  j["settle"] = {{"linear_m_s", params.settle_linear}, {"angular_rad_s", params.settle_angular},
+                 {"hold_s", params.settle_hold}};
+  j["ooi_points"] = preset.ooi_points;
+  j["visibility_radius"] = preset.visibility_radius;
+  j["fov_deg"] = {preset.fov_x_deg, preset.fov_y_deg};
+  j["jobs"] = jobs;
+  j["wall_time_s"] = wall;
+
+  if (!o.out.empty()) {
+    const fs::path dir(o.out);
+    std::string csv = shard_i == 1 ? csv_header() : std::string();  // shards 2..K: no header, so they concatenate
+    for (const auto& r : results) csv += csv_row(r, controller);
+    write_file_atomic((dir / "scenes.csv").string(), csv);
+    write_file_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
+    // The Fig. 4-like scene: --figure-scene, else the first scene of this run with an occluded start.
+    std::uint64_t fig_index = first;
+    if (!o.figure_scene.empty()) {
+      fig_index = parse_count(o.figure_scene, "--figure-scene", 0);
+    } else {
+      for (const auto& r : results)
+        if (r.initial_visible > 0.0 && r.initial_visible < 1.0) { fig_index = r.index; break; }
+    }
+    if (!results.empty() || !o.figure_scene.empty()) {
+      const Scene sc = generate_paper_scene(preset, seed, fig_index);
+      std::vector<TrajectorySample> traj;
+      std::vector<char> final_mask, initial_mask;
+      visible_mask(sc.T_world_cam0, sc, initial_mask);
+      const SceneResult fr = run_scene(sc, controller, params, &traj, 0.01, &final_mask);
+      nlohmann::json g;
+      g["scene"] = fig_index;
+      g["controller"] = controller_name(controller);
+      g["visibility_radius"] = sc.visibility_radius;
+      g["roi_centre"] = vec3(sc.p_world_roi);
+      g["roi_radius"] = sc.roi_radius;
+      g["obstacles"] = nlohmann::json::array();
+      for (const auto& p : sc.p_world_obstacles) g["obstacles"].push_back(vec3(p));
+      g["ooi"] = nlohmann::json::array();
+      for (const auto& p : sc.p_world_ooi) g["ooi"].push_back(vec3(p));
+      g["initial_visible_mask"] = initial_mask;
+      g["final_visible_mask"] = final_mask;
+      g["initial_visible"] = fr.initial_visible;
+      g["final_visible"] = fr.final_visible;
+      g["duration_s"] = num_or_null(fr.duration);
+      g["path"] = nlohmann::json::array();
+      for (const auto& p : traj)
+        g["path"].push_back({p.t, p.p_world_cam.x(), p.p_world_cam.y(), p.p_world_cam.z(), p.z_world_cam.x(),
+                             p.z_world_cam.y(), p.z_world_cam.z(), p.visible});
+      write_file_atomic((dir / "scene_figure.json").string(), g.dump() + "\n");
+    }
+    if (!o.no_figures) {
+      std::string tried;
+      const std::string py = find_python(tried);
+      const std::string script = figure_script();
+      if (py.empty())
+        throw Error("the figures need Python 3 with matplotlib (tried " + tried +
+                    "; set UNVEIL_PYTHON); the CSV is written; rerun with --no-figures to skip them");
+      if (!fs::exists(script)) throw Error("figure script not found: " + script + " (set UNVEIL_SIM_FIGURES)");
+      const std::string cmd = "'" + py + "' '" + script + "' --csv '" + (dir / "scenes.csv").string() +
+                              "' --scene '" + (dir / "scene_figure.json").string() + "' --out '" + dir.string() +
+                              "' 1>&2";
+      const int st = std::system(cmd.c_str());
+      if (st != 0) throw Error("the figure script failed (" + cmd + ")");
+    }
+  }
+  std::cout << j.dump() << std::endl;
+  return 0;
+}
+
+const Registrar reg(
+    "sim",
+    "The Section V benchmark: random scenes of the paper preset, closed loop on a free-flying camera; JSON on stdout",
+    [](CLI::App& sub) -> std::function<int()> {
+      auto o = std::make_shared<Options>();
+      sub.add_option("--preset", o->preset, "scene generator (only 'paper', Section V)");
+      sub.add_option("--scenes", o->scenes, "number of scenes N of the whole run");
+      sub.add_option("--seed", o->seed, "run seed S; scene i depends only on (S, i)");
+      sub.add_option("--controller", o->controller, "paper | reach-only | move-to-see");
+      sub.add_option("--jobs", o->jobs, "worker threads (results do not depend on it)");
+      sub.add_option("--shard", o->shard, "I/K: run only the I-th (1-based) of K disjoint slices of the N scenes");
+      sub.add_option("--out", o->out, "directory for scenes.csv, summary.json and the PNG figures");
+      sub.add_flag("--force", o->force, "write into a non-empty --out directory");
+      sub.add_flag("--no-figures", o->no_figures, "with --out: write the CSV and JSON only, no PNG");
+      sub.add_option("--figure-scene", o->figure_scene, "scene index of the Fig. 4-like figure (default: the first "
+                                                        "scene of the run with a partly occluded start)");
+      sub.add_option("--dt", o->dt, "integration step [s] (default 0.002)");
+      sub.add_option("--t-max", o->t_max, "time limit per scene [s] (default 10)");
+      sub.add_option("--r-hat-min", o->r_hat_min, "smallest r_hat the barrier is evaluated at [m] (default 0.01)");
+      sub.add_option("--ooi-points", o->ooi_points, "OOI samples along the segment (default 100)");
+      sub.add_option("--visibility-radius", o->visibility_radius,
+                     "radius of the sphere each obstacle hides [m] (default: the calibrated 0.0754)");
+      sub.add_option("--fov", o->fov, "full field of view H,V [deg] (default 69,42; 0,0 = unlimited)");
+      sub.add_option("--calibrate", o->calibrate,
+                     "print the visibility radius giving a 48.09 % mean initial visibility over N scenes, and exit");
+      return [o] { return run(*o); };
+    });
+
+}  // namespace
+}  // namespace unveil::app
