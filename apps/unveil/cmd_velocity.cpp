@@ -7,6 +7,7 @@
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/io/error.hpp"
 #include "unveil/io/pcd.hpp"
+#include "unveil/perception/prune.hpp"
 
 namespace unveil::app {
 namespace {
@@ -14,10 +15,14 @@ namespace {
 struct Options {
   std::string input = "-";
   std::string roi;
+  std::string prune = to_string(kFastestPrune);
+  int threads = 0;
   ControlOptions control;
 };
 
 int run(const Options& o) {
+  const PruneMethod method = parse_prune_method(o.prune, "--prune");
+  if (o.threads < 0) throw Error("--threads = " + std::to_string(o.threads) + ": must be >= 0 (0: all)");
   std::optional<Eigen::Vector3d> roi_file;
   const ControlParams params = o.control.resolve(&roi_file);
   Eigen::Vector3d p_r;
@@ -32,7 +37,8 @@ int run(const Options& o) {
   const PcdCloud in = read_pcd(o.input);
   if (!in.has_label) throw Error((o.input == "-" ? std::string("<stdin>") : o.input) + ": the PCD has no label field");
   const LabeledPoints pts = split_by_label(in.cloud);
-  const ControlOutput out = control_law(p_r, pts.ooi, pts.obstacles, params);
+  // Same pairs and v_c2 (to ~1e-15 relative) as the brute-force control_law(), see prune.hpp.
+  const ControlOutput out = control_law_pruned(p_r, pts.ooi, pts.obstacles, params, method, o.threads);
   nlohmann::json j;
   j["v_c1"] = vec_json(out.v_c1);
   j["v_c2"] = vec_json(out.v_c2);
@@ -49,6 +55,10 @@ const Registrar reg("velocity", "The twist u_c = v_c1 + v_c2 of eq. (1)-(11) for
                       auto o = std::make_shared<Options>();
                       sub.add_option("input", o->input, "labeled PCD (fields x y z label; label 1 = OOI), '-' for stdin");
                       sub.add_option("--roi", o->roi, "ROI centre p_r in the camera frame, X,Y,Z [m]");
+                      sub.add_option("--prune", o->prune,
+                                     "how candidate (ray, obstacle) pairs of eq. (9) are found: brute, kdtree or frustum "
+                                     "(all give the same pairs; frustum is the fastest)");
+                      sub.add_option("--threads", o->threads, "OpenMP threads (0: OMP_NUM_THREADS or all cores)");
                       o->control.add_to(sub);
                       return [o] { return run(*o); };
                     });

@@ -2,6 +2,7 @@
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/conversions.h>
+#include <pcl/console/print.h>
 #include <pcl/io/pcd_io.h>
 #include <unistd.h>
 
@@ -102,6 +103,7 @@ Header check_header(const std::string& bytes, const std::string& name) {
   if (h.data != "ascii" && h.data != "binary" && h.data != "binary_compressed")
     fail("DATA '" + h.data + "' is not ascii, binary or binary_compressed");
   if (!have_fields || h.fields.empty()) fail("no FIELDS line");
+  if (h.fields.size() > 1024) fail("more than 1024 FIELDS");
   if (!have_size || !have_type) fail("no SIZE or TYPE line");
   if (!have_width) fail("no WIDTH line");
   const std::size_t nf = h.fields.size();
@@ -116,12 +118,24 @@ Header check_header(const std::string& bytes, const std::string& name) {
   if (h.height == 0 && h.width != 0) fail("HEIGHT is 0");
   if (h.width > 100000000 || h.height > 100000000 || h.width * h.height > 200000000ULL)
     fail("WIDTH x HEIGHT is too large");
-  if (!h.has_points) h.points = h.width * h.height;
+  if (!h.has_points) fail("no POINTS line");  // PCL's reader requires it
   if (h.points != h.width * h.height) fail("POINTS differs from WIDTH x HEIGHT");
-  std::uint64_t point_step = 0;
-  for (std::size_t i = 0; i < nf; ++i) point_step += h.sizes[i] * h.counts[i];
+  std::uint64_t point_step = 0, elements = 0;
+  for (std::size_t i = 0; i < nf; ++i) {
+    point_step += h.sizes[i] * h.counts[i];
+    elements += h.counts[i];
+  }
+  if (point_step > (1u << 20)) fail("a point is larger than 1 MiB");
   const std::uint64_t body = bytes.size() - h.data_offset;
   const std::uint64_t need = point_step * h.points;
+  // ascii: every value is at least one character and one separator. PCL allocates the whole cloud
+  // from the header before it reads a value, so a tiny file must not claim a huge cloud.
+  if (h.data == "ascii" && h.points > 0 && body + 1 < 2 * elements * h.points)
+    fail("truncated ascii data (" + std::to_string(body) + " bytes cannot hold " + std::to_string(h.points) + " points)");
+  // A cut in the middle of the last number would silently change its value: PCL's writer ends
+  // every point with a newline, so a body that does not is taken as truncated.
+  if (h.data == "ascii" && h.points > 0 && bytes.back() != '\n' && bytes.back() != '\r')
+    fail("truncated ascii data (no newline after the last point)");
   if (h.data == "binary" && body < need)
     fail("truncated binary data (" + std::to_string(body) + " of " + std::to_string(need) + " bytes)");
   if (h.data == "binary_compressed" && h.points > 0) {
@@ -179,6 +193,9 @@ std::string read_file_bytes(const std::string& path) {
 }
 
 PcdCloud parse_pcd(const std::string& bytes, const std::string& name) {
+  // PCL prints its own diagnostics to stderr; ours are the one line of the Error.
+  static const bool quiet = [] { pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); return true; }();
+  (void)quiet;
   const Header h = check_header(bytes, name);
   pcl::PCLPointCloud2 c2;
   pcl::PCDReader reader;
@@ -186,22 +203,31 @@ PcdCloud parse_pcd(const std::string& bytes, const std::string& name) {
   Eigen::Quaternionf orientation;
   int version = 0, data_type = 0;
   unsigned int data_idx = 0;
-  std::istringstream hs(bytes);
-  if (reader.readHeader(hs, c2, origin, orientation, version, data_type, data_idx) < 0)
-    throw Error(name + ": not a valid PCD file: PCL cannot read the header");
-  if (c2.width * c2.height > 0) {
-    int rc = 0;
-    if (data_type == 0) {
-      std::istringstream body(bytes);
-      body.seekg(data_idx);
-      rc = reader.readBodyASCII(body, c2, version);
-    } else {
-      rc = reader.readBodyBinary(reinterpret_cast<const unsigned char*>(bytes.data()), c2, version,
-                                 data_type == 2, data_idx);
+  try {
+    std::istringstream hs(bytes.substr(0, h.data_offset));
+    if (reader.readHeader(hs, c2, origin, orientation, version, data_type, data_idx) < 0)
+      throw Error(name + ": not a valid PCD file: PCL cannot read the header");
+    const int expected_type = h.data == "ascii" ? 0 : h.data == "binary" ? 1 : 2;
+    if (data_type != expected_type || (h.points > 0 && data_idx != h.data_offset))
+      throw Error(name + ": not a valid PCD file: PCL reads the header differently");
+    if (static_cast<std::uint64_t>(c2.width) * c2.height != h.points)
+      throw Error(name + ": not a valid PCD file: PCL reads a different point count");
+    if (c2.width * c2.height > 0) {
+      int rc = 0;
+      if (data_type == 0) {
+        std::istringstream body(bytes.substr(h.data_offset));
+        rc = reader.readBodyASCII(body, c2, version);
+      } else {
+        rc = reader.readBodyBinary(reinterpret_cast<const unsigned char*>(bytes.data()), c2, version,
+                                   data_type == 2, data_idx);
+      }
+      if (rc < 0) throw Error(name + ": not a valid PCD file: PCL cannot read the data");
     }
-    if (rc < 0) throw Error(name + ": not a valid PCD file: PCL cannot read the data");
+  } catch (const Error&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(name + ": not a valid PCD file: " + e.what());
   }
-  (void)h;
   const int ix = field_index(c2, "x"), iy = field_index(c2, "y"), iz = field_index(c2, "z");
   if (ix < 0 || iy < 0 || iz < 0) throw Error(name + ": the PCD has no x y z fields");
   int irgb = field_index(c2, "rgb");
@@ -234,6 +260,13 @@ PcdCloud parse_pcd(const std::string& bytes, const std::string& name) {
     }
   }
   return out;
+}
+
+PcdFormat parse_pcd_format(const std::string& text, const std::string& what) {
+  if (text == "ascii") return PcdFormat::ascii;
+  if (text == "binary") return PcdFormat::binary;
+  if (text == "binary_compressed") return PcdFormat::binary_compressed;
+  throw Error(what + ": '" + text + "' is not one of ascii, binary, binary_compressed");
 }
 
 PcdCloud read_pcd(const std::string& path) { return parse_pcd(read_file_bytes(path), display_name(path)); }

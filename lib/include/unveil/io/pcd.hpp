@@ -26,6 +26,9 @@ PcdCloud parse_pcd(const std::string& bytes, const std::string& name);
 
 enum class PcdFormat { ascii, binary, binary_compressed };
 
+/// "ascii", "binary" or "binary_compressed"; throws Error naming `what` and the text otherwise.
+PcdFormat parse_pcd_format(const std::string& text, const std::string& what = "--format");
+
 /// Writes the fields x y z [rgb] [label] to `path`, or stdout for "-". A file is written under a
 /// temporary name in the same directory and renamed into place, so a crash never leaves half of
 /// it. Throws Error on failure.

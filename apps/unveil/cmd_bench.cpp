@@ -1,0 +1,204 @@
+// unveil bench: times the perception stages, ray pruning and the whole per-frame pipeline on
+// rendered vine frames (medians), for the 5x-undersampled and the full-resolution frame.
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "registry.hpp"
+#include "unveil/io/error.hpp"
+#include "unveil/perception/bench.hpp"
+#include "unveil/perception/prune.hpp"
+#include "unveil/perception/stages.hpp"
+
+namespace unveil::app {
+namespace {
+
+struct Options {
+  bool json = false;
+  int reps = 50;
+  int brute_reps = 50;
+  int brute_reps_full = 3;
+  std::uint64_t seed = 1;
+  double distance = 0.4;
+  bool no_scaling = false;
+};
+
+template <typename F>
+double median_ms(int reps, F&& f) {
+  std::vector<double> t;
+  t.reserve(reps);
+  f();  // warm-up (page faults, caches, OpenMP pool)
+  for (int r = 0; r < reps; ++r) {
+    const auto a = std::chrono::steady_clock::now();
+    f();
+    const auto b = std::chrono::steady_clock::now();
+    t.push_back(std::chrono::duration<double, std::milli>(b - a).count());
+  }
+  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
+  return t[t.size() / 2];
+}
+
+struct Row {
+  std::string what;
+  std::string points;
+  double ms_1t = 0.0, ms_2t = 0.0;
+};
+
+int run(const Options& o) {
+  if (o.reps < 1 || o.brute_reps < 1 || o.brute_reps_full < 0) throw Error("--reps and --brute-reps must be >= 1");
+  if (!(o.distance >= 0.3 && o.distance <= 0.5)) throw Error("--distance must be in [0.3, 0.5] m");
+  const ControlParams control;
+  const SegmentParams seg;
+  std::cerr << "unveil bench: rendering vine frames...\n";
+  const BenchFrame frame = render_occluded_frame(o.seed, o.distance, 1.0);
+  const Cloud& full = frame.full;
+  const Eigen::Vector3d p_r = frame.p_r;
+
+  // The intermediate clouds, for the per-stage timings.
+  const Cloud under = undersample(full, 5);
+  const Cloud labeled5 = segment(under, seg);
+  const LabeledPoints pts5 = split_by_label(labeled5);
+  const Cloud labeled_full = segment(drop_invalid(full), seg);
+  const LabeledPoints pts_full = split_by_label(labeled_full);
+
+  std::vector<Row> rows;
+  nlohmann::json j;
+  auto both = [&](const std::string& what, const std::string& points, int reps, auto&& f) {
+    Row r{what, points};
+    for (int t : {1, 2}) {
+      omp_set_num_threads(t);
+      (t == 1 ? r.ms_1t : r.ms_2t) = median_ms(reps, f);
+    }
+    std::cerr << "  " << what << ": " << r.ms_1t << " ms (1 thread), " << r.ms_2t << " ms (2 threads)\n";
+    rows.push_back(r);
+    return r;
+  };
+  const std::string nfull = std::to_string(full.size()), n5 = std::to_string(under.size());
+  both("undersample --every 5", nfull + " -> " + n5, o.reps, [&] { return undersample(full, 5).size(); });
+  both("segment (5x)", n5, o.reps, [&] { return segment(under, seg).size(); });
+  both("split by label (5x)", n5, o.reps, [&] { return split_by_label(labeled5).ooi.size(); });
+  both("crop --max-range 1 (5x)", n5, o.reps, [&] { return crop(under, 1.0).size(); });
+  both("voxel --leaf 0.005 (5x)", n5, std::max(5, o.reps / 5), [&] { return voxel(under, 0.005).size(); });
+  UnveilResult r5, r5_brute, rfull, rfull_brute;
+  const std::string nm5 = "n " + std::to_string(pts5.ooi.size()) + ", m " + std::to_string(pts5.obstacles.size());
+  const Row brute5 = both("v_c2 brute (5x)", nm5, o.brute_reps, [&] {
+    r5_brute = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::brute);
+  });
+  const Row kd5 = both("v_c2 kdtree (5x)", nm5, o.reps, [&] {
+    return unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::kdtree).pairs;
+  });
+  const Row fr5 = both("v_c2 frustum (5x)", nm5, o.reps, [&] {
+    r5 = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::frustum);
+  });
+  if (r5.pairs != r5_brute.pairs) throw Error("frustum and brute force disagree on the pairs (5x)");
+  const Row pipe5 = both("pipeline 5x: undersample, segment, prune, v_c2", nfull, o.reps, [&] {
+    return frame_pipeline(full, p_r, 5, seg, control).pairs;
+  });
+  const std::string nmf = "n " + std::to_string(pts_full.ooi.size()) + ", m " + std::to_string(pts_full.obstacles.size());
+  both("segment (full)", std::to_string(labeled_full.size()), o.reps, [&] { return segment(full, seg).size(); });
+  const Row frf = both("v_c2 frustum (full)", nmf, o.reps, [&] {
+    rfull = unveil_velocity_pruned(pts_full.ooi, pts_full.obstacles, control, PruneMethod::frustum);
+  });
+  Row brutef{"v_c2 brute (full)", nmf};
+  if (o.brute_reps_full > 0) {
+    brutef = both("v_c2 brute (full)", nmf, o.brute_reps_full, [&] {
+      rfull_brute = unveil_velocity_pruned(pts_full.ooi, pts_full.obstacles, control, PruneMethod::brute);
+    });
+    if (rfull.pairs != rfull_brute.pairs) throw Error("frustum and brute force disagree on the pairs (full)");
+  }
+  const Row pipef = both("pipeline full: segment, prune, v_c2", nfull, o.reps, [&] {
+    return frame_pipeline(full, p_r, 1, seg, control).pairs;
+  });
+
+  // Growth: the 5x pipeline on frames rendered at 1/4 .. 4 times the pixel count.
+  nlohmann::json scaling = nlohmann::json::array();
+  std::vector<std::pair<std::size_t, double>> growth;
+  if (!o.no_scaling) {
+    omp_set_num_threads(2);
+    for (double f : {0.25, 0.5, 1.0, 2.0, 4.0}) {
+      const BenchFrame bf = f == 1.0 ? frame : render_bench_frame(frame.seed, o.distance, std::sqrt(f));
+      const double ms = median_ms(o.reps, [&] { return frame_pipeline(bf.full, bf.p_r, 5, seg, control).pairs; });
+      const ControlOutput out = frame_pipeline(bf.full, bf.p_r, 5, seg, control);
+      scaling.push_back({{"points", bf.full.size()}, {"ms", ms}, {"n", out.n}, {"m", out.m}, {"pairs", out.pairs}});
+      growth.emplace_back(bf.full.size(), ms);
+      std::cerr << "  scaling x" << f << ": " << bf.full.size() << " points, " << ms << " ms, pairs " << out.pairs << "\n";
+    }
+  }
+
+  j["frame"] = {{"seed", frame.seed}, {"width", full.width}, {"height", full.height},
+                {"stalk_distance_m", frame.stalk_distance_m}, {"visible_fraction", frame.visible_fraction}};
+  j["reps"] = o.reps;
+  j["brute_reps"] = o.brute_reps;
+  j["pipeline_ms_5x_1t"] = pipe5.ms_1t;
+  j["pipeline_ms_5x_2t"] = pipe5.ms_2t;
+  j["pipeline_ms_full_1t"] = pipef.ms_1t;
+  j["pipeline_ms_full_2t"] = pipef.ms_2t;
+  j["brute_ms_5x"] = brute5.ms_2t;
+  j["pruned_ms_5x"] = fr5.ms_2t;
+  j["brute_over_pruned_5x"] = brute5.ms_2t / fr5.ms_2t;
+  j["brute_ms_5x_1t"] = brute5.ms_1t;
+  j["pruned_ms_5x_1t"] = fr5.ms_1t;
+  j["kdtree_ms_5x"] = kd5.ms_2t;
+  j["n_5x"] = r5.n;
+  j["m_5x"] = r5.m;
+  j["pairs_5x"] = r5.pairs;
+  j["brute_ms_full"] = brutef.ms_2t;
+  j["pruned_ms_full"] = frf.ms_2t;
+  j["n_full"] = rfull.n;
+  j["m_full"] = rfull.m;
+  j["pairs_full"] = rfull.pairs;
+  j["scaling"] = scaling;
+  nlohmann::json stages = nlohmann::json::array();
+  for (const Row& r : rows) stages.push_back({{"what", r.what}, {"points", r.points}, {"ms_1t", r.ms_1t}, {"ms_2t", r.ms_2t}});
+  j["stages"] = stages;
+  if (o.json) {
+    std::cout << j.dump() << std::endl;
+    return 0;
+  }
+  std::printf("unveil bench: vine scene seed %llu, %ux%u frame, stalk at %.2f m, %.0f %% of it visible; medians of %d "
+              "runs (brute force: %d on 5x, %d on full)\n",
+              static_cast<unsigned long long>(frame.seed), full.width, full.height, frame.stalk_distance_m,
+              100.0 * frame.visible_fraction, o.reps, o.brute_reps, o.brute_reps_full);
+  std::printf("| %-48s | %-26s | %10s | %10s |\n", "step", "points", "1 thread", "2 threads");
+  std::printf("|%s|%s|%s|%s|\n", std::string(50, '-').c_str(), std::string(28, '-').c_str(),
+              std::string(12, '-').c_str(), std::string(12, '-').c_str());
+  for (const Row& r : rows) {
+    if (r.ms_1t == 0.0 && r.ms_2t == 0.0) continue;
+    std::printf("| %-48s | %-26s | %7.3f ms | %7.3f ms |\n", r.what.c_str(), r.points.c_str(), r.ms_1t, r.ms_2t);
+  }
+  std::printf("\npairs: 5x %zu (brute %zu), full %zu; brute / frustum on 5x: %.0fx (1 thread), %.0fx (2 threads)\n",
+              r5.pairs, r5_brute.pairs, rfull.pairs, brute5.ms_1t / fr5.ms_1t, brute5.ms_2t / fr5.ms_2t);
+  if (!growth.empty()) {
+    std::printf("\n| %-34s | %10s | %12s | %8s |\n", "5x pipeline, 2 threads, frame of", "points", "median", "vs 1x");
+    std::printf("|%s|%s|%s|%s|\n", std::string(36, '-').c_str(), std::string(12, '-').c_str(),
+                std::string(14, '-').c_str(), std::string(10, '-').c_str());
+    const char* names[] = {"1/4 x 1280x720", "1/2 x", "1 x (1280x720)", "2 x", "4 x"};
+    for (std::size_t k = 0; k < growth.size(); ++k)
+      std::printf("| %-34s | %10zu | %9.3f ms | %7.2fx |\n", names[k], growth[k].first, growth[k].second,
+                  growth[k].second / growth[2].second);
+  }
+  return 0;
+}
+
+const Registrar reg("bench",
+                    "Times the perception stages, ray pruning and the per-frame pipeline on rendered vine frames "
+                    "(medians; 1 and 2 threads)",
+                    [](CLI::App& sub) -> std::function<int()> {
+                      auto o = std::make_shared<Options>();
+                      sub.add_flag("--json", o->json, "print one JSON object instead of the table");
+                      sub.add_option("--reps", o->reps, "repetitions per median");
+                      sub.add_option("--brute-reps", o->brute_reps, "repetitions of brute-force v_c2 on the 5x frame");
+                      sub.add_option("--brute-reps-full", o->brute_reps_full,
+                                     "repetitions of brute-force v_c2 on the full frame (0: skip; it takes seconds)");
+                      sub.add_option("--seed", o->seed, "first vine scene seed tried (a partly occluded stalk is searched from it)");
+                      sub.add_option("--distance", o->distance, "camera to stalk distance [m], 0.3-0.5");
+                      sub.add_flag("--no-scaling", o->no_scaling, "skip the growth measurement (1/4 .. 4x points)");
+                      return [o] { return run(*o); };
+                    });
+
+}  // namespace
+}  // namespace unveil::app

@@ -1,0 +1,52 @@
+// Ray pruning for v_c2, eq. (9)-(11). An obstacle point p_o contributes to the ray camera -> p_i
+// only if its projection s = d'p_o (d = p_i/|p_i|) lies in (0, |p_i|) and its distance to the ray
+// |p_o - s d| is below d_c + d_0 (then r_hat = distance - d_c < d_0, eq. (6)-(7)). The pruned
+// methods find a superset of those pairs with an index, then evaluate every surviving candidate
+// with pair_terms() (eq. (5)-(9)), so they find exactly the brute-force pairs; w_i, eq. (10), sums
+// a ray's pairs in the order the index yields them, and v_c2, eq. (11), sums the rays in input
+// order (within ~1e-15 relative of brute force; brute is bit-identical to the oracle).
+//
+// Methods:
+// - brute:   every (i, j) pair, OpenMP over rays; a cheap exact pre-test skips pair_terms for
+//            pairs that are obviously out of range. Same arithmetic and order as
+//            unveil_velocity_brute(), so bit-identical to it.
+// - kdtree:  a FLANN KD-tree (pcl::KdTreeFLANN) over all obstacles; each segment 0 -> p_i is
+//            covered by balls of radius sqrt(R^2 + (h/2)^2) centred every h along it.
+// - frustum: perspective bins. A point within distance R of the line through the camera and p_i
+//            has, at its own depth z_o, a lateral offset |(x_o - a z_o, y_o - b z_o)| <= R / d_z
+//            from the line ((a, b) = p_i's image coordinates x/z, y/z), i.e. an image-plane offset
+//            <= R / (d_z z_o). Obstacles are culled against the rays' image bounding box, then
+//            bucketed into geometric depth layers [Z_k, gamma Z_k), each with a 2-D grid over the
+//            image plane whose cell is half the layer's window R / (d_z Z_k). A ray visits only the
+//            layers in front of p_i and, in each, the few cells around its own image point.
+//            Building is O(m), a query O(candidates).
+#pragma once
+#include <string>
+#include <vector>
+
+#include "unveil/control/params.hpp"
+#include "unveil/control/types.hpp"
+#include "unveil/control/unveil.hpp"
+
+namespace unveil {
+
+enum class PruneMethod { brute, kdtree, frustum };
+
+/// The default of `unveil velocity --prune`: the fastest method measured by `unveil bench`.
+constexpr PruneMethod kFastestPrune = PruneMethod::frustum;
+
+std::string to_string(PruneMethod m);
+/// "brute", "kdtree" or "frustum"; throws Error naming `what` and the text otherwise.
+PruneMethod parse_prune_method(const std::string& text, const std::string& what = "--prune");
+std::vector<PruneMethod> all_prune_methods();
+
+/// v_c2 of eq. (10)-(11) with the chosen pruning method, on `threads` OpenMP threads
+/// (0: omp_get_max_threads()). Same fields as unveil_velocity_brute(): n, m, pairs, clamp counts.
+UnveilResult unveil_velocity_pruned(const Points& ooi, const Points& obstacles, const ControlParams& params,
+                                    PruneMethod method = kFastestPrune, int threads = 0);
+
+/// u_c = v_c1 + v_c2, eq. (1), with the pruned v_c2.
+ControlOutput control_law_pruned(const Eigen::Vector3d& p_r, const Points& ooi, const Points& obstacles,
+                                 const ControlParams& params, PruneMethod method = kFastestPrune, int threads = 0);
+
+}  // namespace unveil

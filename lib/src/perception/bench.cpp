@@ -1,0 +1,62 @@
+#include "unveil/perception/bench.hpp"
+
+#include <omp.h>
+
+#include <cmath>
+
+#include "unveil/control/roi.hpp"
+#include "unveil/io/error.hpp"
+#include "unveil/sim/realsense.hpp"
+#include "unveil/sim/vine_scene.hpp"
+
+namespace unveil {
+
+BenchFrame render_bench_frame(std::uint64_t seed, double distance_m, double scale) {
+  if (!(scale > 0.0) || !(distance_m > 0.0)) throw Error("render_bench_frame: scale and distance must be positive");
+  const sim::VineScene scene = seed == 0 ? sim::default_scene() : sim::random_scene(seed);
+  const Eigen::Vector3d stalk = scene.stalk_center_world();
+  const Eigen::Vector3d towards = (scene.approach_start.eye_world - stalk).normalized();
+  const Eigen::Isometry3d T_world_cam = sim::look_at(stalk + distance_m * towards, stalk);
+  sim::RenderParams rp;
+  sim::Intrinsics& in = rp.intrinsics;
+  in.width = static_cast<int>(std::lround(in.width * scale));
+  in.height = static_cast<int>(std::lround(in.height * scale));
+  in.fx *= scale;
+  in.fy *= scale;
+  in.cx = 0.5 * in.width;
+  in.cy = 0.5 * in.height;
+  rp.seed = seed;
+  const sim::Frame f = sim::render_frame(scene, T_world_cam, rp);
+  BenchFrame out;
+  out.full = f.cloud;
+  out.p_r = T_world_cam.inverse() * scene.roi_center_world();
+  out.stalk_distance_m = distance_m;
+  out.visible_fraction = f.truth.visible_fraction;
+  out.seed = seed;
+  return out;
+}
+
+BenchFrame render_occluded_frame(std::uint64_t first_seed, double distance_m, double scale) {
+  BenchFrame best;
+  best.visible_fraction = 2.0;
+  for (std::uint64_t s = first_seed; s < first_seed + 40; ++s) {
+    BenchFrame f = render_bench_frame(s, distance_m, scale);
+    if (f.visible_fraction >= 0.2 && f.visible_fraction <= 0.9) return f;
+    if (f.visible_fraction > 0.05 && f.visible_fraction < best.visible_fraction) best = std::move(f);
+  }
+  if (best.visible_fraction > 1.0) return render_bench_frame(first_seed, distance_m, scale);
+  return best;
+}
+
+ControlOutput frame_pipeline(const Cloud& full, const Eigen::Vector3d& p_r, int every, const SegmentParams& seg,
+                             const ControlParams& control, PruneMethod method, int threads) {
+  const int saved = omp_get_max_threads();
+  if (threads > 0) omp_set_num_threads(threads);
+  Cloud labeled = segment(every == 1 ? drop_invalid(full) : undersample(full, every), seg);
+  const LabeledPoints pts = split_by_label(labeled);
+  ControlOutput out = control_law_pruned(p_r, pts.ooi, pts.obstacles, control, method, threads);
+  if (threads > 0) omp_set_num_threads(saved);
+  return out;
+}
+
+}  // namespace unveil

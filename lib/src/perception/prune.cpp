@@ -1,0 +1,466 @@
+#include "unveil/perception/prune.hpp"
+
+#include <omp.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_types.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+
+#include "unveil/control/barrier.hpp"
+#include "unveil/control/roi.hpp"
+#include "unveil/io/error.hpp"
+
+namespace unveil {
+
+std::string to_string(PruneMethod m) {
+  switch (m) {
+    case PruneMethod::brute: return "brute";
+    case PruneMethod::kdtree: return "kdtree";
+    case PruneMethod::frustum: return "frustum";
+  }
+  return "?";
+}
+
+std::vector<PruneMethod> all_prune_methods() { return {PruneMethod::brute, PruneMethod::kdtree, PruneMethod::frustum}; }
+
+PruneMethod parse_prune_method(const std::string& text, const std::string& what) {
+  for (PruneMethod m : all_prune_methods())
+    if (text == to_string(m)) return m;
+  throw Error(what + ": '" + text + "' is not one of brute, kdtree, frustum");
+}
+
+namespace {
+
+/// One OOI point p_i and its ray camera -> p_i.
+struct Ray {
+  Eigen::Vector3d p;
+  Eigen::Vector3d d;  ///< p / |p|
+  double len = 0.0;   ///< |p_i|
+};
+
+/// The sum w_i of eq. (10) for one ray, and its pair counts.
+struct RayAcc {
+  Eigen::Vector3d w = Eigen::Vector3d::Zero();
+  std::size_t pairs = 0, r_hat_clamped = 0, lever_clamped = 0;
+};
+
+/// Conservative reach of an obstacle: a pair can contribute only when the obstacle's distance to
+/// the ray is below d_c + d_0 (r_hat < d_0). Padded by 1e-9 relative so that no rounding in the
+/// pre-tests can drop a pair that pair_terms() would accept.
+double reach_distance(const ControlParams& params) { return (params.d_c + params.d_0) * (1.0 + 1e-9) + 1e-12; }
+
+/// Cheap pre-test, exact superset of pair_terms()'s `contributes`: projection s = d'p_o within
+/// (-eps, |p_i| + eps) and squared distance to the line below reach^2.
+inline bool near_segment(const Ray& r, double ox, double oy, double oz, double reach_sq) {
+  const double s = r.d.x() * ox + r.d.y() * oy + r.d.z() * oz;
+  const double eps = 1e-9 * (1.0 + r.len);
+  if (s <= -eps || s >= r.len + eps) return false;
+  const double ex = ox - s * r.d.x(), ey = oy - s * r.d.y(), ez = oz - s * r.d.z();
+  return ex * ex + ey * ey + ez * ez < reach_sq;  // squared distance
+}
+
+/// Eq. (5)-(9) for one candidate, added to w_i of eq. (10) when it contributes: pair_terms()
+/// itself. Used by brute and kdtree, which are bit-identical to unveil_velocity_brute().
+inline void add_pair(const Ray& r, const Eigen::Vector3d& p_o, const ControlParams& params, RayAcc& acc) {
+  const PairTerms t = pair_terms(r.p, p_o, params);
+  if (!t.contributes) return;
+  acc.w += t.w;
+  ++acc.pairs;
+  acc.r_hat_clamped += t.r_hat_clamped ? 1 : 0;
+  acc.lever_clamped += t.lever_clamped ? 1 : 0;
+}
+
+/// The frustum method's pair kernel. Which pairs contribute is decided with exactly pair_terms()'s
+/// arithmetic (the same Eigen expressions on the same values: s = d'p_o, the projection
+/// s1 = p_i'p_o / |p_i| and p_hat = (s1 / |p_i|) p_i of eq. (5), r_hat = |p_hat - p_o| - d_c),
+/// so the pair count is the brute-force one exactly. The contribution is then summed factored:
+/// w_ij = S(-d) u_ij / L_ij with u_ij = speed(r_hat) (p_hat - p_o) / |p_hat - p_o|, eq. (7)-(9),
+/// so w_i = S(-d) sum_j c_ij (p_hat - p_o), c_ij = speed / (|p_hat - p_o| L_ij), and the cross
+/// product is taken once per ray (finish_factored). Equal to the oracle up to rounding (~1e-16
+/// relative per term). The rare obstacle exactly on the ray goes through pair_terms() itself.
+struct FactoredAcc {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();  ///< sum_j c_ij (p_hat - p_o)
+  Eigen::Vector3d w_exact = Eigen::Vector3d::Zero();  ///< pairs evaluated by pair_terms()
+  std::size_t pairs = 0, r_hat_clamped = 0, lever_clamped = 0;
+};
+
+inline void add_pair_factored(const Ray& r, const Eigen::Vector3d& p_o, const ControlParams& params, FactoredAcc& acc) {
+  const double len = r.len;
+  const double s = r.d.dot(p_o);                 // pair_terms: s = d.dot(p_o), eq. (9) condition
+  if (!(s > 0.0 && s < len)) return;             // w_ij = 0 outside (0, |p_i|), eq. (9)
+  const double s1 = r.p.dot(p_o) / len;          // nearest_ray_point: p_i' p_o / |p_i|, eq. (5)
+  Eigen::Vector3d p_hat;
+  if (s1 <= 0.0) p_hat.setZero();
+  else if (s1 >= len) p_hat = r.p;
+  else p_hat = (s1 / len) * r.p;
+  const Eigen::Vector3d diff = p_hat - p_o;
+  const double dist = diff.norm();               // distance |p_hat - p_o|
+  const double r_hat = dist - params.d_c;        // eq. (6)
+  if (r_hat >= params.d_0) return;               // outside the influence, eq. (7)
+  if (!(dist > 0.0)) {                           // on the ray: pair_terms' fallback direction
+    const PairTerms t = pair_terms(r.p, p_o, params);
+    if (!t.contributes) return;
+    acc.w_exact += t.w;
+    ++acc.pairs;
+    acc.r_hat_clamped += t.r_hat_clamped ? 1 : 0;
+    acc.lever_clamped += t.lever_clamped ? 1 : 0;
+    return;
+  }
+  const double rc = std::max(r_hat, params.r_hat_min);  // clamp, see ControlParams::r_hat_min
+  const double lever = len - s;                          // lever arm |p_hat - p_i|, eq. (9)
+  ++acc.pairs;
+  acc.r_hat_clamped += r_hat < params.r_hat_min ? 1 : 0;
+  acc.lever_clamped += lever < params.lever_min ? 1 : 0;
+  // eq. (7)-(8): |u| = 2 (d_0 - r) / den ln(d_0^2 / den), den = d_0^2 - (d_0 - r)^2
+  const double d0 = params.d_0, a = d0 - rc;
+  const double den = d0 * d0 - a * a;
+  const double c = 2.0 * a * std::log(d0 * d0 / den) / (den * dist * std::max(lever, params.lever_min));
+  acc.sum += c * diff;
+}
+
+int resolve_threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
+
+/// Eq. (11) over the rays in input order, and the totals.
+UnveilResult finish(const std::vector<Ray>& rays, const std::vector<RayAcc>& acc, std::size_t m,
+                    const ControlParams& params) {
+  UnveilResult res;
+  res.n = rays.size();
+  res.m = m;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    accumulate_point_term(rays[i].p, acc[i].w, params.k, res.v_c2);
+    res.pairs += acc[i].pairs;
+    res.r_hat_clamped += acc[i].r_hat_clamped;
+    res.lever_clamped += acc[i].lever_clamped;
+  }
+  return res;
+}
+
+// ---------------------------------------------------------------------------------------------
+// brute: all n m pairs.
+UnveilResult run_brute(const std::vector<Ray>& rays, const Points& obs, std::size_t m, const ControlParams& params,
+                       int threads) {
+  std::vector<RayAcc> acc(rays.size());
+  const double reach = reach_distance(params), reach_sq = reach * reach;
+  const long n = static_cast<long>(rays.size());
+#pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
+  for (long i = 0; i < n; ++i) {
+    const Ray& r = rays[i];
+    for (const Eigen::Vector3d& p_o : obs) {
+      if (!near_segment(r, p_o.x(), p_o.y(), p_o.z(), reach_sq)) continue;
+      add_pair(r, p_o, params, acc[i]);  // pair_terms rejects invalid p_o itself
+    }
+  }
+  return finish(rays, acc, m, params);
+}
+
+// ---------------------------------------------------------------------------------------------
+// kdtree: FLANN KD-tree over the obstacles, the segment covered by balls.
+UnveilResult run_kdtree(const std::vector<Ray>& rays, const Points& obs, std::size_t m, const ControlParams& params,
+                        int threads) {
+  std::vector<RayAcc> acc(rays.size());
+  if (rays.empty() || m == 0) return finish(rays, acc, m, params);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  std::vector<std::uint32_t> source;  // tree index -> obstacle index
+  cloud->points.reserve(m);
+  source.reserve(m);
+  for (std::size_t j = 0; j < obs.size(); ++j) {
+    if (!is_valid_point(obs[j])) continue;
+    cloud->points.emplace_back(static_cast<float>(obs[j].x()), static_cast<float>(obs[j].y()),
+                               static_cast<float>(obs[j].z()));
+    source.push_back(static_cast<std::uint32_t>(j));
+  }
+  cloud->width = static_cast<std::uint32_t>(cloud->points.size());
+  cloud->height = 1;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);  // unsorted results: faster
+  tree.setInputCloud(cloud);
+  const double reach = reach_distance(params), reach_sq = reach * reach;
+  const long n = static_cast<long>(rays.size());
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<std::uint32_t> stamp(cloud->points.size(), 0);  // last ray (+1) that saw each point
+    std::vector<int> idx;
+    std::vector<float> dist_sq;
+    std::vector<std::uint32_t> cand;
+#pragma omp for schedule(dynamic, 4)
+    for (long i = 0; i < n; ++i) {
+      const Ray& r = rays[i];
+      // Balls centred at (k + 1/2) h, k = 0..K-1, h = |p_i| / K <= reach, of radius
+      // sqrt(reach^2 + (h/2)^2), cover every point within reach of the segment. Padded for floats.
+      const std::size_t K = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(r.len / reach)));
+      const double h = r.len / static_cast<double>(K);
+      const double radius = std::sqrt(reach_sq + 0.25 * h * h) * (1.0 + 1e-5) + 1e-5 * (1.0 + r.len);
+      cand.clear();
+      const std::uint32_t tag = static_cast<std::uint32_t>(i) + 1;
+      for (std::size_t k = 0; k < K; ++k) {
+        const Eigen::Vector3d c = ((static_cast<double>(k) + 0.5) * h) * r.d;
+        const pcl::PointXYZ q(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
+        tree.radiusSearch(q, radius, idx, dist_sq);
+        for (int t : idx) {
+          if (stamp[t] == tag) continue;
+          stamp[t] = tag;
+          cand.push_back(static_cast<std::uint32_t>(t));
+        }
+      }
+      std::sort(cand.begin(), cand.end());  // ascending obstacle index: the oracle's order
+      for (std::uint32_t t : cand) {
+        const Eigen::Vector3d& p_o = obs[source[t]];
+        if (!near_segment(r, p_o.x(), p_o.y(), p_o.z(), reach_sq)) continue;
+        add_pair(r, p_o, params, acc[i]);
+      }
+    }
+  }
+  return finish(rays, acc, m, params);
+}
+
+// ---------------------------------------------------------------------------------------------
+// frustum: depth layers x image-plane grids.
+
+constexpr double kMinDz = 0.2;     ///< rays within ~78 deg of the optical axis use the bins
+constexpr double kNearZ = 0.02;    ///< obstacles nearer than this depth [m] are tested against every ray
+constexpr double kGamma = 1.25;    ///< depth ratio of one layer
+constexpr int kMaxLayers = 64;
+constexpr std::size_t kMaxCellsPerLayer = 1u << 16;
+
+struct FrustumRay {
+  double a, b;      ///< image coordinates x/z, y/z
+  double lateral;   ///< reach / d_z: bound on the same-depth lateral offset [m]
+  double z_end;     ///< p_i.z + reach: no obstacle at or beyond this depth can contribute
+};
+
+struct Layer {
+  double z_lo;       ///< Z_k [m]
+  double u0, v0;     ///< grid origin in image coordinates
+  double cell;       ///< cell edge in image coordinates
+  std::size_t nx, ny, base;  ///< grid size and offset of its first cell in the global cell array
+};
+
+UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::size_t m, const ControlParams& params,
+                         int threads) {
+  std::vector<FactoredAcc> facc(rays.size());
+  auto done = [&] {
+    std::vector<RayAcc> acc(rays.size());
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      acc[i].w = (-rays[i].d).cross(facc[i].sum) + facc[i].w_exact;  // S(-d) sum_j c_ij (p_hat - p_o), eq. (9)-(10)
+      acc[i].pairs = facc[i].pairs;
+      acc[i].r_hat_clamped = facc[i].r_hat_clamped;
+      acc[i].lever_clamped = facc[i].lever_clamped;
+    }
+    return finish(rays, acc, m, params);
+  };
+  if (rays.empty() || m == 0) return done();
+  const double reach = reach_distance(params), reach_sq = reach * reach;
+
+  // Rays in front of the camera use the bins; the rest ("odd" rays) are tested against everything.
+  std::vector<std::uint32_t> regular, odd;
+  std::vector<FrustumRay> fr(rays.size());
+  double amin = std::numeric_limits<double>::infinity(), amax = -amin, bmin = amin, bmax = -amin;
+  double lateral_max = 0.0, z_end_max = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const Ray& r = rays[i];
+    if (!(r.d.z() >= kMinDz)) { odd.push_back(static_cast<std::uint32_t>(i)); continue; }
+    FrustumRay& f = fr[i];
+    f.a = r.p.x() / r.p.z();
+    f.b = r.p.y() / r.p.z();
+    f.lateral = reach / r.d.z() * (1.0 + 1e-9);
+    f.z_end = r.p.z() + reach;
+    regular.push_back(static_cast<std::uint32_t>(i));
+    amin = std::min(amin, f.a); amax = std::max(amax, f.a);
+    bmin = std::min(bmin, f.b); bmax = std::max(bmax, f.b);
+    lateral_max = std::max(lateral_max, f.lateral);
+    z_end_max = std::max(z_end_max, f.z_end);
+  }
+
+  // Cull: keep obstacles within the rays' depth range whose same-depth lateral offset from some
+  // line of the rays' image bounding box is within lateral_max. x - a z is linear in a, so its
+  // range over [amin, amax] is spanned by the two ends (valid for any sign of z).
+  std::vector<std::uint32_t> kept;
+  if (!regular.empty()) {
+    const long mo = static_cast<long>(obs.size());
+    std::vector<std::vector<std::uint32_t>> part(threads);
+#pragma omp parallel num_threads(threads)
+    {
+      auto& mine = part[omp_get_thread_num()];
+#pragma omp for schedule(static)
+      for (long j = 0; j < mo; ++j) {
+        const Eigen::Vector3d& p = obs[j];
+        const double z = p.z();
+        if (!(z > -reach && z < z_end_max)) continue;  // also drops NaN
+        const double x1 = p.x() - amin * z, x2 = p.x() - amax * z;
+        if (std::min(x1, x2) > lateral_max || std::max(x1, x2) < -lateral_max) continue;
+        const double y1 = p.y() - bmin * z, y2 = p.y() - bmax * z;
+        if (std::min(y1, y2) > lateral_max || std::max(y1, y2) < -lateral_max) continue;
+        if (!is_valid_point(p)) continue;
+        mine.push_back(static_cast<std::uint32_t>(j));
+      }
+    }
+    std::size_t total = 0;
+    for (const auto& v : part) total += v.size();
+    kept.reserve(total);
+    for (const auto& v : part) kept.insert(kept.end(), v.begin(), v.end());  // static schedule: ascending j
+  }
+
+  // Near obstacles (depth < kNearZ): no useful image window; every regular ray tests them.
+  std::vector<std::uint32_t> near, binned;
+  double z_min = std::numeric_limits<double>::infinity();
+  for (std::uint32_t j : kept) {
+    if (obs[j].z() < kNearZ) { near.push_back(j); continue; }
+    binned.push_back(j);
+    z_min = std::min(z_min, obs[j].z());
+  }
+
+  // Depth layers [Z_k, Z_k+1), Z_k = z_min gamma^k, up to the deepest ray end.
+  std::vector<Layer> layers;
+  std::vector<std::uint32_t> cell_start;  // prefix sums over all layers' cells
+  std::vector<double> sx, sy, sz;         // binned obstacles sorted by (layer, cell), SoA
+  if (!binned.empty()) {
+    const double span = std::max(z_end_max / z_min, 1.0 + 1e-12);
+    double gamma = kGamma;
+    if (std::log(span) / std::log(gamma) > kMaxLayers - 1) gamma = std::exp(std::log(span) / (kMaxLayers - 1));
+    const int nl = std::min(kMaxLayers, static_cast<int>(std::floor(std::log(span) / std::log(gamma))) + 1);
+    layers.resize(nl);
+    std::size_t total_cells = 0;
+    for (int k = 0; k < nl; ++k) {
+      Layer& L = layers[k];
+      L.z_lo = z_min * std::pow(gamma, k);
+      if (k == 0) L.z_lo = z_min;
+      const double w = lateral_max / L.z_lo * (1.0 + 1e-7) + 1e-12;  // widest image window in this layer
+      L.u0 = amin - w;
+      L.v0 = bmin - w;
+      const double width = (amax - amin) + 2.0 * w, height = (bmax - bmin) + 2.0 * w;
+      L.cell = 0.5 * w;
+      double cells = (width / L.cell + 1.0) * (height / L.cell + 1.0);
+      if (cells > static_cast<double>(kMaxCellsPerLayer)) L.cell *= std::sqrt(cells / kMaxCellsPerLayer);
+      L.nx = static_cast<std::size_t>(width / L.cell) + 1;
+      L.ny = static_cast<std::size_t>(height / L.cell) + 1;
+      L.base = total_cells;
+      total_cells += L.nx * L.ny;
+    }
+    const double log_gamma = std::log(gamma);
+    auto layer_of = [&](double z) {
+      int k = static_cast<int>(std::floor(std::log(z / z_min) / log_gamma));
+      k = std::clamp(k, 0, nl - 1);
+      while (k > 0 && z < layers[k].z_lo) --k;  // never a layer whose Z_k exceeds z
+      while (k + 1 < nl && z >= layers[k + 1].z_lo) ++k;
+      return k;
+    };
+    auto clamp_index = [](double t, std::size_t n) -> std::size_t {
+      if (!(t > 0.0)) return 0;
+      if (t >= static_cast<double>(n - 1)) return n - 1;
+      return static_cast<std::size_t>(t);
+    };
+    std::vector<std::uint32_t> cell_of(binned.size());
+    cell_start.assign(total_cells + 1, 0);
+    for (std::size_t q = 0; q < binned.size(); ++q) {
+      const Eigen::Vector3d& p = obs[binned[q]];
+      const Layer& L = layers[layer_of(p.z())];
+      const double u = p.x() / p.z(), v = p.y() / p.z();
+      const std::size_t cx = clamp_index(std::floor((u - L.u0) / L.cell), L.nx);
+      const std::size_t cy = clamp_index(std::floor((v - L.v0) / L.cell), L.ny);
+      cell_of[q] = static_cast<std::uint32_t>(L.base + cy * L.nx + cx);
+      ++cell_start[cell_of[q] + 1];
+    }
+    for (std::size_t c = 0; c < total_cells; ++c) cell_start[c + 1] += cell_start[c];
+    std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
+    sx.resize(binned.size()); sy.resize(binned.size()); sz.resize(binned.size());
+    for (std::size_t q = 0; q < binned.size(); ++q) {  // stable: ascending j within a cell
+      const std::uint32_t at = fill[cell_of[q]]++;
+      const Eigen::Vector3d& p = obs[binned[q]];
+      sx[at] = p.x(); sy[at] = p.y(); sz[at] = p.z();
+    }
+  }
+
+  const long nr = static_cast<long>(regular.size());
+  std::size_t tested_total = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : tested_total)
+  {
+    std::size_t tested = 0;
+#pragma omp for schedule(dynamic, 8) nowait
+    for (long q = 0; q < nr; ++q) {
+      const std::uint32_t i = regular[q];
+      const Ray& r = rays[i];
+      const FrustumRay& f = fr[i];
+      FactoredAcc& a = facc[i];
+      for (const Layer& L : layers) {
+        if (L.z_lo >= f.z_end) break;  // this layer and the deeper ones lie beyond p_i
+        const double w = f.lateral / L.z_lo * (1.0 + 1e-7) + 1e-12;  // image window, layer depth >= Z_k
+        const double gx0 = std::floor((f.a - w - L.u0) / L.cell), gx1 = std::floor((f.a + w - L.u0) / L.cell);
+        const double gy0 = std::floor((f.b - w - L.v0) / L.cell), gy1 = std::floor((f.b + w - L.v0) / L.cell);
+        if (gx1 < 0.0 || gy1 < 0.0 || gx0 > double(L.nx - 1) || gy0 > double(L.ny - 1)) continue;
+        const std::size_t cx0 = static_cast<std::size_t>(std::max(gx0, 0.0));
+        const std::size_t cx1 = static_cast<std::size_t>(std::min(gx1, double(L.nx - 1)));
+        const std::size_t cy0 = static_cast<std::size_t>(std::max(gy0, 0.0));
+        const std::size_t cy1 = static_cast<std::size_t>(std::min(gy1, double(L.ny - 1)));
+        for (std::size_t cy = cy0; cy <= cy1; ++cy) {
+          const std::size_t row = L.base + cy * L.nx;
+          const std::uint32_t e = cell_start[row + cx1 + 1];
+          for (std::uint32_t t = cell_start[row + cx0]; t < e; ++t) {
+            ++tested;
+            if (!near_segment(r, sx[t], sy[t], sz[t], reach_sq)) continue;
+            add_pair_factored(r, Eigen::Vector3d(sx[t], sy[t], sz[t]), params, a);
+          }
+        }
+      }
+      for (std::uint32_t j : near) {
+        const Eigen::Vector3d& p_o = obs[j];
+        if (near_segment(r, p_o.x(), p_o.y(), p_o.z(), reach_sq)) add_pair_factored(r, p_o, params, a);
+      }
+    }
+    const long no = static_cast<long>(odd.size());
+#pragma omp for schedule(dynamic, 1)
+    for (long q = 0; q < no; ++q) {
+      const std::uint32_t i = odd[q];
+      for (const Eigen::Vector3d& p_o : obs)
+        if (near_segment(rays[i], p_o.x(), p_o.y(), p_o.z(), reach_sq)) add_pair_factored(rays[i], p_o, params, facc[i]);
+    }
+    tested_total += tested;
+  }
+  if (std::getenv("UNVEIL_PRUNE_STATS"))
+    std::fprintf(stderr, "frustum: %zu rays (%zu odd), %zu obstacles kept of %zu (%zu near), %zu layers, %zu candidates tested\n",
+                 rays.size(), odd.size(), kept.size(), m, near.size(), layers.size(), tested_total);
+  return done();
+}
+
+}  // namespace
+
+UnveilResult unveil_velocity_pruned(const Points& ooi, const Points& obstacles, const ControlParams& params,
+                                    PruneMethod method, int threads) {
+  threads = resolve_threads(threads);
+  std::vector<Ray> rays;
+  rays.reserve(ooi.size());
+  for (const Eigen::Vector3d& p : ooi) {
+    if (!is_valid_point(p)) continue;
+    Ray r;
+    r.p = p;
+    r.len = p.norm();
+    r.d = p / r.len;
+    rays.push_back(r);
+  }
+  std::size_t m = 0;
+  for (const Eigen::Vector3d& p : obstacles) m += is_valid_point(p) ? 1 : 0;
+  switch (method) {
+    case PruneMethod::brute: return run_brute(rays, obstacles, m, params, threads);
+    case PruneMethod::kdtree: return run_kdtree(rays, obstacles, m, params, threads);
+    case PruneMethod::frustum: return run_frustum(rays, obstacles, m, params, threads);
+  }
+  return {};
+}
+
+ControlOutput control_law_pruned(const Eigen::Vector3d& p_r, const Points& ooi, const Points& obstacles,
+                                 const ControlParams& params, PruneMethod method, int threads) {
+  ControlOutput out;
+  out.v_c1 = roi_velocity(p_r, params);
+  const UnveilResult r = unveil_velocity_pruned(ooi, obstacles, params, method, threads);
+  out.v_c2 = r.v_c2;
+  out.u_c = out.v_c1 + out.v_c2;  // eq. (1)
+  out.n = r.n;
+  out.m = r.m;
+  out.pairs = r.pairs;
+  return out;
+}
+
+}  // namespace unveil

@@ -1,0 +1,264 @@
+#include "unveil/perception/stages.hpp"
+
+#include <omp.h>
+#include <pcl/filters/voxel_grid.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "unveil/io/error.hpp"
+
+namespace unveil {
+
+namespace {
+
+// Parallel order-preserving compaction. `produce(k, dst)` fills dst from candidate k in [0, count)
+// and returns whether to keep it. `out` must hold `count` points on entry; dst for candidate k is
+// out[b + c] with b the start of the thread's static block and c <= k - b, so produce may read the
+// input at an index >= its write index (in-place stages). The per-thread blocks are then closed up
+// in thread order, and `out` is resized to the number kept.
+template <typename F>
+void parallel_compact(std::size_t count, Cloud& out, F&& produce) {
+  const int max_threads = std::max(1, omp_get_max_threads());
+  // Small clouds are not worth waking a second thread.
+  const int threads = count < 8192 ? 1 : max_threads;
+  std::vector<std::size_t> begin(threads + 1, 0), kept(threads, 0);
+  for (int t = 0; t <= threads; ++t) begin[t] = count * static_cast<std::size_t>(t) / threads;
+  Point* base = out.points.data();
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    std::size_t c = 0;
+    Point* dst = base + begin[t];
+    for (std::size_t k = begin[t]; k < begin[t + 1]; ++k)
+      if (produce(k, dst[c])) ++c;
+    kept[t] = c;
+  }
+  std::size_t total = kept[0];
+  for (int t = 1; t < threads; ++t) {
+    if (kept[t] > 0 && total != begin[t]) std::memmove(base + total, base + begin[t], kept[t] * sizeof(Point));
+    total += kept[t];
+  }
+  out.points.resize(total);
+  out.width = static_cast<std::uint32_t>(total);
+  out.height = 1;
+  out.is_dense = true;
+}
+
+Cloud empty_like(const Cloud& in) {
+  Cloud out;
+  out.header = in.header;
+  out.sensor_origin_ = in.sensor_origin_;
+  out.sensor_orientation_ = in.sensor_orientation_;
+  return out;
+}
+
+std::string bad(const char* field, double value, const char* must) {
+  std::ostringstream os;
+  os.precision(17);
+  os << field << " = " << value << ": must be " << must;
+  return os.str();
+}
+
+}  // namespace
+
+Cloud drop_invalid(Cloud in) {
+  const std::size_t n = in.points.size();
+  parallel_compact(n, in, [&](std::size_t k, Point& dst) {
+    const Point& p = in.points[k];
+    if (!is_valid(p)) return false;
+    dst = p;
+    return true;
+  });
+  return in;
+}
+
+Cloud undersample(const Cloud& in, int every) {
+  if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
+  const std::size_t step = static_cast<std::size_t>(every);
+  const std::size_t count = (in.points.size() + step - 1) / step;  // indices 0, K, 2K, ...
+  Cloud out = empty_like(in);
+  out.points.resize(count);
+  const Point* src = in.points.data();
+  parallel_compact(count, out, [&](std::size_t k, Point& dst) {
+    const Point& p = src[k * step];
+    if (!is_valid(p)) return false;
+    dst = p;
+    return true;
+  });
+  return out;
+}
+
+Cloud voxel(const Cloud& in, double leaf_m) {
+  if (!std::isfinite(leaf_m) || leaf_m <= 0.0) throw Error(bad("--leaf", leaf_m, "finite and positive [m]"));
+  Cloud::Ptr valid(new Cloud(drop_invalid(in)));
+  Cloud out = empty_like(in);
+  if (valid->empty()) return out;
+  // PCL's voxel indices are 32-bit; when they would overflow it warns and returns the input
+  // unchanged. Refuse instead, naming the parameter.
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Point& p : valid->points) {
+    const Eigen::Vector3d q(p.x, p.y, p.z);
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  const Eigen::Vector3d cells = ((hi - lo) / leaf_m).array().floor() + 1.0;
+  if (cells.prod() > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
+    throw Error(bad("--leaf", leaf_m, "larger: the cloud spans too many voxels for PCL's 32-bit indices"));
+  pcl::VoxelGrid<Point> grid;
+  grid.setInputCloud(valid);
+  const float leaf = static_cast<float>(leaf_m);
+  grid.setLeafSize(leaf, leaf, leaf);
+  grid.setDownsampleAllData(true);  // mean rgb, majority label (pcl::CentroidPoint)
+  grid.filter(out);
+  // Centroids of valid points are valid except when they average to exactly (0,0,0).
+  out = drop_invalid(std::move(out));
+  out.header = in.header;
+  return out;
+}
+
+Cloud crop(Cloud in, double max_range_m) {
+  if (!std::isfinite(max_range_m) || max_range_m <= 0.0)
+    throw Error(bad("--max-range", max_range_m, "finite and positive [m]"));
+  const double max_range_sq = max_range_m * max_range_m;  // squared distance
+  const std::size_t n = in.points.size();
+  parallel_compact(n, in, [&](std::size_t k, Point& dst) {
+    const Point& p = in.points[k];
+    if (!is_valid(p)) return false;
+    const double range_sq = double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z;
+    if (range_sq > max_range_sq) return false;
+    dst = p;
+    return true;
+  });
+  return in;
+}
+
+std::string HsvThresholds::validate() const {
+  struct F { const char* name; int v; int hi; };
+  const F fields[] = {{"hue_lo", hue_lo, 180}, {"hue_hi", hue_hi, 180}, {"sat_lo", sat_lo, 255},
+                      {"sat_hi", sat_hi, 255}, {"val_lo", val_lo, 255}, {"val_hi", val_hi, 255}};
+  for (const F& f : fields)
+    if (f.v < 0 || f.v > f.hi) return std::string(f.name) + " = " + std::to_string(f.v) + ": must be in [0, " + std::to_string(f.hi) + "]";
+  if (sat_lo > sat_hi) return "sat_lo = " + std::to_string(sat_lo) + " > sat_hi = " + std::to_string(sat_hi) + ": the range is empty";
+  if (val_lo > val_hi) return "val_lo = " + std::to_string(val_lo) + " > val_hi = " + std::to_string(val_hi) + ": the range is empty";
+  return {};
+}
+
+bool HsvThresholds::selects(int h, int s, int v) const {
+  const bool hue_ok = hue_lo <= hue_hi ? (h >= hue_lo && h <= hue_hi) : (h >= hue_lo || h <= hue_hi);
+  return hue_ok && s >= sat_lo && s <= sat_hi && v >= val_lo && v <= val_hi;
+}
+
+std::string SegmentParams::validate() const {
+  const std::string e = hsv.validate();
+  if (!e.empty()) return e;
+  if (std::isnan(ooi_range_m) || ooi_range_m <= 0.0) return bad("ooi_range", ooi_range_m, "positive [m]");
+  return {};
+}
+
+void rgb_to_hsv(std::uint8_t r, std::uint8_t g, std::uint8_t b, int& h, int& s, int& v) {
+  cv::Mat bgr(1, 1, CV_8UC3), hsv;
+  bgr.at<cv::Vec3b>(0, 0) = cv::Vec3b(b, g, r);
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  const cv::Vec3b o = hsv.at<cv::Vec3b>(0, 0);
+  h = o[0];
+  s = o[1];
+  v = o[2];
+}
+
+Cloud segment(Cloud in, const SegmentParams& params, SegmentStats* stats) {
+  const std::string err = params.validate();
+  if (!err.empty()) throw Error("bad threshold: " + err);
+  // Per thread, per chunk of kChunk points: gather BGR bytes, one cvtColor call, then threshold.
+  const HsvThresholds th = params.hsv;
+  const bool limited = std::isfinite(params.ooi_range_m);
+  const double range_sq = params.ooi_range_m * params.ooi_range_m;  // squared distance
+  const std::size_t n = in.points.size();
+  const int max_threads = std::max(1, omp_get_max_threads());
+  const int threads = n < 8192 ? 1 : max_threads;
+  std::vector<std::size_t> begin(threads + 1, 0), kept(threads, 0), n_ooi(threads, 0), n_far(threads, 0);
+  for (int t = 0; t <= threads; ++t) begin[t] = n * static_cast<std::size_t>(t) / threads;
+  Point* base = in.points.data();
+  constexpr std::size_t kChunk = 4096;
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    cv::Mat bgr(1, static_cast<int>(kChunk), CV_8UC3), hsv(1, static_cast<int>(kChunk), CV_8UC3);
+    std::size_t c = 0, ooi = 0, far = 0;
+    Point* dst = base + begin[t];
+    for (std::size_t k0 = begin[t]; k0 < begin[t + 1]; k0 += kChunk) {
+      const std::size_t len = std::min(kChunk, begin[t + 1] - k0);
+      std::uint8_t* px = bgr.ptr<std::uint8_t>();
+      for (std::size_t q = 0; q < len; ++q) {
+        const Point& p = base[k0 + q];
+        px[3 * q] = p.b;
+        px[3 * q + 1] = p.g;
+        px[3 * q + 2] = p.r;
+      }
+      const cv::Mat in_view = bgr.colRange(0, static_cast<int>(len));
+      cv::Mat out_view = hsv.colRange(0, static_cast<int>(len));
+      cv::cvtColor(in_view, out_view, cv::COLOR_BGR2HSV);  // 8-bit: H in [0, 180)
+      const std::uint8_t* h = out_view.ptr<std::uint8_t>();
+      for (std::size_t q = 0; q < len; ++q) {
+        const Point& p = base[k0 + q];
+        if (!is_valid(p)) continue;
+        const bool sel = th.selects(h[3 * q], h[3 * q + 1], h[3 * q + 2]);
+        if (sel && limited) {
+          const double r_sq = double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z;
+          if (r_sq > range_sq) { ++far; continue; }  // beyond the detection range: dropped
+        }
+        Point& o = dst[c++];  // index <= k0 + q: in place is safe
+        o = p;
+        o.label = sel ? kOoiLabel : 0u;
+        ooi += sel ? 1 : 0;
+      }
+    }
+    kept[t] = c;
+    n_ooi[t] = ooi;
+    n_far[t] = far;
+  }
+  std::size_t total = kept[0];
+  for (int t = 1; t < threads; ++t) {
+    if (kept[t] > 0 && total != begin[t]) std::memmove(base + total, base + begin[t], kept[t] * sizeof(Point));
+    total += kept[t];
+  }
+  in.points.resize(total);
+  in.width = static_cast<std::uint32_t>(total);
+  in.height = 1;
+  in.is_dense = true;
+  if (stats) {
+    stats->ooi = 0;
+    stats->dropped_beyond_range = 0;
+    for (int t = 0; t < threads; ++t) { stats->ooi += n_ooi[t]; stats->dropped_beyond_range += n_far[t]; }
+    stats->obstacles = total - stats->ooi;
+  }
+  return in;
+}
+
+Pipeline& Pipeline::then_undersample(int every) {
+  if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
+  return then("undersample", [every](Cloud c) { return undersample(c, every); });
+}
+Pipeline& Pipeline::then_voxel(double leaf_m) {
+  return then("voxel", [leaf_m](Cloud c) { return voxel(c, leaf_m); });
+}
+Pipeline& Pipeline::then_crop(double max_range_m) {
+  return then("crop", [max_range_m](Cloud c) { return crop(std::move(c), max_range_m); });
+}
+Pipeline& Pipeline::then_segment(const SegmentParams& params) {
+  const std::string err = params.validate();
+  if (!err.empty()) throw Error("bad threshold: " + err);
+  return then("segment", [params](Cloud c) { return segment(std::move(c), params); });
+}
+
+Cloud Pipeline::run(Cloud in) const {
+  for (const Stage& s : stages_) in = s.run(std::move(in));
+  return in;
+}
+
+}  // namespace unveil

@@ -1,0 +1,137 @@
+// Every pruning method against the brute-force oracle unveil_velocity_brute() (eq. (10)-(11) over
+// all n m pairs): the same n, m, pair count and clamp counts, v_c2 within 1e-12 relative.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "support.hpp"
+#include "unveil/control/unveil.hpp"
+#include "unveil/io/error.hpp"
+#include "unveil/perception/bench.hpp"
+#include "unveil/perception/prune.hpp"
+
+using unveil::ControlParams;
+using unveil::Points;
+using unveil::PruneMethod;
+
+namespace {
+
+void check_same(const unveil::UnveilResult& oracle, const unveil::UnveilResult& r, bool bitwise) {
+  CHECK(r.n == oracle.n);
+  CHECK(r.m == oracle.m);
+  CHECK(r.pairs == oracle.pairs);
+  CHECK(r.r_hat_clamped == oracle.r_hat_clamped);
+  CHECK(r.lever_clamped == oracle.lever_clamped);
+  const double scale = oracle.v_c2.norm();
+  const double err = (r.v_c2 - oracle.v_c2).norm();
+  INFO("|v_c2| = " << scale << ", |difference| = " << err);
+  CHECK(err <= 1e-12 * scale);
+  if (bitwise) CHECK((r.v_c2.array() == oracle.v_c2.array()).all());
+}
+
+void check_all(const Points& ooi, const Points& obs, const ControlParams& p, std::size_t min_pairs = 1) {
+  const unveil::UnveilResult oracle = unveil::unveil_velocity_brute(ooi, obs, p);
+  CHECK(oracle.pairs >= min_pairs);
+  for (PruneMethod m : unveil::all_prune_methods())
+    for (int threads : {1, 2}) {
+      INFO("method " << unveil::to_string(m) << ", " << threads << " threads");
+      check_same(oracle, unveil::unveil_velocity_pruned(ooi, obs, p, m, threads), m == PruneMethod::brute ||
+                                                                                      m == PruneMethod::kdtree);
+    }
+}
+
+}  // namespace
+
+TEST_CASE("prune: method names", "[perception][prune]") {
+  for (PruneMethod m : unveil::all_prune_methods()) CHECK(unveil::parse_prune_method(unveil::to_string(m)) == m);
+  CHECK(unveil::kFastestPrune == PruneMethod::frustum);
+  CHECK_THROWS_AS(unveil::parse_prune_method("octree"), unveil::Error);
+}
+
+TEST_CASE("prune: random clouds in front of the camera", "[perception][prune]") {
+  std::mt19937 rng(42);
+  ControlParams p;
+  p.d_c = 0.005;
+  p.d_0 = 0.03;  // a wide influence: many pairs
+  for (int trial = 0; trial < 6; ++trial) {
+    INFO("trial " << trial);
+    const Points ooi = test::random_points(rng, 150, {-0.05, -0.1, 0.35}, {0.05, 0.1, 0.45});
+    const Points obs = test::random_points(rng, 4000, {-0.3, -0.3, 0.1}, {0.3, 0.3, 0.8});
+    check_all(ooi, obs, p, 10);
+  }
+}
+
+TEST_CASE("prune: the paper's experimental parameters on a dense cloud", "[perception][prune]") {
+  std::mt19937 rng(7);
+  const ControlParams p;  // d_c = 1e-3, d_0 = 0.01
+  const Points ooi = test::random_points(rng, 200, {-0.02, -0.05, 0.38}, {0.02, 0.05, 0.42});
+  const Points obs = test::random_points(rng, 30000, {-0.1, -0.1, 0.2}, {0.1, 0.1, 0.5});
+  check_all(ooi, obs, p, 10);
+}
+
+TEST_CASE("prune: degenerate geometry everywhere around the camera", "[perception][prune]") {
+  std::mt19937 rng(9);
+  ControlParams p;
+  p.d_c = 0.01;
+  p.d_0 = 0.05;
+  // Rays in every direction (behind and beside the camera: the "odd" rays of the frustum method),
+  // obstacles in every direction including very near the camera (the near list).
+  Points ooi = test::random_points(rng, 120, {-0.5, -0.5, -0.5}, {0.5, 0.5, 0.5});
+  Points obs = test::random_points(rng, 3000, {-0.6, -0.6, -0.6}, {0.6, 0.6, 0.6});
+  const Points near = test::random_points(rng, 300, {-0.03, -0.03, -0.03}, {0.03, 0.03, 0.03});
+  obs.insert(obs.end(), near.begin(), near.end());
+  // Obstacles exactly on rays, at their ends, just past them, and duplicates.
+  for (std::size_t i = 0; i < 30; ++i) {
+    const Eigen::Vector3d& q = ooi[i];
+    obs.push_back(0.5 * q);
+    obs.push_back(q);
+    obs.push_back(1.0001 * q);
+    obs.push_back(0.999 * q + Eigen::Vector3d(0.0, 0.001, 0.0));
+    obs.push_back(0.999 * q + Eigen::Vector3d(0.0, 0.001, 0.0));
+  }
+  // Invalid points on both sides.
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  ooi.emplace_back(0, 0, 0);
+  ooi.emplace_back(nan, 0, 1);
+  obs.emplace_back(0, 0, 0);
+  obs.emplace_back(0, inf, 1);
+  obs.emplace_back(nan, nan, nan);
+  check_all(ooi, obs, p, 100);
+}
+
+TEST_CASE("prune: empty inputs", "[perception][prune]") {
+  std::mt19937 rng(1);
+  const Points some = test::random_points(rng, 10, {-0.1, -0.1, 0.3}, {0.1, 0.1, 0.4});
+  for (PruneMethod m : unveil::all_prune_methods()) {
+    const auto a = unveil::unveil_velocity_pruned({}, some, {}, m);
+    CHECK(a.n == 0);
+    CHECK(a.m == 10);
+    CHECK(a.v_c2.isZero());
+    const auto b = unveil::unveil_velocity_pruned(some, {}, {}, m);
+    CHECK(b.n == 10);
+    CHECK(b.pairs == 0);
+    CHECK(b.v_c2.isZero());
+  }
+}
+
+TEST_CASE("prune: a rendered vine frame, 5x undersampled and segmented", "[perception][prune][vine]") {
+  const unveil::BenchFrame f = unveil::render_occluded_frame(1, 0.4);
+  const unveil::Cloud labeled = unveil::segment(unveil::undersample(f.full, 5));
+  const unveil::LabeledPoints pts = unveil::split_by_label(labeled);
+  REQUIRE(pts.ooi.size() > 20);
+  REQUIRE(pts.obstacles.size() > 10000);
+  const ControlParams p;
+  // The oracle on all points; only obstacles nearer than the farthest OOI point (+ reach) can pair,
+  // which the pruned methods do not know.
+  const unveil::UnveilResult oracle = unveil::unveil_velocity_brute(pts.ooi, pts.obstacles, p);
+  CHECK(oracle.pairs > 0);
+  for (PruneMethod m : unveil::all_prune_methods()) {
+    INFO("method " << unveil::to_string(m));
+    check_same(oracle, unveil::unveil_velocity_pruned(pts.ooi, pts.obstacles, p, m, 2), m != PruneMethod::frustum);
+  }
+  // The in-code per-frame pipeline gives the same twist.
+  const unveil::ControlOutput out = unveil::frame_pipeline(f.full, f.p_r, 5, {}, p, unveil::kFastestPrune, 2);
+  CHECK(out.pairs == oracle.pairs);
+  CHECK((out.v_c2 - oracle.v_c2).norm() <= 1e-12 * oracle.v_c2.norm());
+}
