@@ -110,6 +110,7 @@ struct CamPrim {
   float mw = 0;                  // cylinder: m.w with m = -p0
   Eigen::Vector3f m_perp = Eigen::Vector3f::Zero();  // cylinder
   float hl = 0, hw = 0, inv_hl = 0, inv_hw = 0, lobe = 0, nd = 0, R2 = 0, k = 0;
+  float zmin = 0;  // nearest depth of the bounding box (primitives are drawn front to back)
   bool flat = true;
 };
 
@@ -173,12 +174,13 @@ inline bool in_outline(const CamPrim& p, float du, float dv) {
   return rho <= 1.0f - p.lobe * 0.5f * (1.0f - cos5);
 }
 
-inline float leaf_hit(const CamPrim& p, float ax, float by) {
+// Nearest hit of the blade with depth below z_limit (the z-buffer's), else -1.
+inline float leaf_hit(const CamPrim& p, float ax, float by, float z_limit = std::numeric_limits<float>::infinity()) {
   if (p.flat) {
     const float nd = ax * p.n.x() + by * p.n.y() + p.n.z();
     if (std::abs(nd) < 1e-9f) return -1.0f;
     const float t = p.nd / nd;
-    if (t <= kTMin) return -1.0f;
+    if (t <= kTMin || t >= z_limit) return -1.0f;
     const float qx = t * ax - p.a.x(), qy = t * by - p.a.y(), qz = t - p.a.z();
     const float du = qx * p.e.x() + qy * p.e.y() + qz * p.e.z();
     const float dv = qx * p.side.x() + qy * p.side.y() + qz * p.side.z();
@@ -192,6 +194,7 @@ inline float leaf_hit(const CamPrim& p, float ax, float by) {
   const float sq = std::sqrt(disc);
   for (int i = 0; i < 2; ++i) {
     const float t = (B + (i == 0 ? -sq : sq)) / A;
+    if (t >= z_limit) break;
     if (t <= kTMin) continue;
     const float qx = t * ax - p.a.x(), qy = t * by - p.a.y(), qz = t - p.a.z();
     // Same half as the blade centre: (P - S).(a - S) > 0, with a - S = -n/k.
@@ -426,6 +429,7 @@ struct VirtualRealSense::Impl {
     float zmin = std::numeric_limits<float>::infinity(), zmax = -zmin;
     for (int i = 0; i < n; ++i) { zmin = std::min(zmin, pts[i].z()); zmax = std::max(zmax, pts[i].z()); }
     if (zmax <= kTMin || zmin > max_depth) return false;
+    cp.zmin = zmin;
     if (zmin <= 1e-3f) {
       cp.u0 = 0; cp.v0 = 0; cp.u1 = K.width - 1; cp.v1 = K.height - 1;
       return true;
@@ -526,6 +530,8 @@ struct VirtualRealSense::Impl {
     for (const auto* list : {&static_prims, &leaf_prims})
       for (const WorldPrim& wp : *list)
         if (to_camera(wp, T_cam_world, K, cp)) cam.push_back(cp);
+    // Front to back, so that the leaves' depth early-out skips most hidden pixels.
+    std::stable_sort(cam.begin(), cam.end(), [](const CamPrim& a, const CamPrim& b) { return a.zmin < b.zmin; });
     const std::size_t n = static_cast<std::size_t>(K.width) * K.height;
     zbuf.assign(n, std::numeric_limits<float>::infinity());
     ibuf.assign(n, kNoPrim);
@@ -556,7 +562,7 @@ struct VirtualRealSense::Impl {
             break;
           case PrimType::leaf:
             for (int u = p.u0; u <= p.u1; ++u) {
-              const float t = leaf_hit(p, ax[u], b);
+              const float t = leaf_hit(p, ax[u], b, zrow[u]);
               if (t > kTMin && t < zrow[u]) { zrow[u] = t; irow[u] = id; }
             }
             break;
