@@ -68,6 +68,14 @@ def fig4(scene, out):
             label="camera path")
     ax.scatter([path[0][1]], [path[0][2]], [path[0][3]], color="tab:green", marker="o", s=20)
     ax.scatter([path[-1][1]], [path[-1][2]], [path[-1][3]], color="tab:green", marker="^", s=30)
+    # equal scale on the three axes, so that spheres look like spheres
+    pts = [p[1:4] for p in path] + ooi + scene["obstacles"]
+    lo = [min(p[k] for p in pts) - 0.2 for k in range(3)]
+    hi = [max(p[k] for p in pts) + 0.2 for k in range(3)]
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect([hi[k] - lo[k] for k in range(3)])
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")

@@ -88,11 +88,6 @@ Scene generate_paper_scene(const PaperPreset& preset, std::uint64_t seed, std::u
   return s;
 }
 
-bool in_field_of_view(const Eigen::Vector3d& p_cam, double tan_half_fov_x, double tan_half_fov_y) {
-  if (!(p_cam.z() > 0.0)) return false;
-  return std::abs(p_cam.x()) <= tan_half_fov_x * p_cam.z() && std::abs(p_cam.y()) <= tan_half_fov_y * p_cam.z();
-}
-
 bool segment_misses_spheres(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Points& centres,
                             double radius) {
   for (const auto& c : centres)

@@ -85,7 +85,11 @@ class SplitMix64 {
 Scene generate_paper_scene(const PaperPreset& preset, std::uint64_t seed, std::uint64_t index);
 
 /// Inside the rectangular field-of-view pyramid (z > 0, |x/z| <= tan_x, |y/z| <= tan_y).
-bool in_field_of_view(const Eigen::Vector3d& p_cam, double tan_half_fov_x, double tan_half_fov_y);
+inline bool in_field_of_view(const Eigen::Vector3d& p_cam, double tan_half_fov_x, double tan_half_fov_y) {
+  if (!(p_cam.z() > 0.0)) return false;
+  const double ax = p_cam.x() < 0.0 ? -p_cam.x() : p_cam.x(), ay = p_cam.y() < 0.0 ? -p_cam.y() : p_cam.y();
+  return ax <= tan_half_fov_x * p_cam.z() && ay <= tan_half_fov_y * p_cam.z();
+}
 
 /// Distance from point o to the segment [a, b] (inline: the benchmark's innermost loop).
 inline double point_segment_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& o) {
