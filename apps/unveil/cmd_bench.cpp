@@ -1,6 +1,7 @@
 // unveil bench: times the perception stages, ray pruning and the whole per-frame pipeline on
 // rendered vine frames (medians), for the 5x-undersampled and the full-resolution frame.
 #include <omp.h>
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
@@ -27,25 +28,40 @@ struct Options {
   bool no_scaling = false;
 };
 
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
+double median(std::vector<double> t) {
+  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
+  return t[t.size() / 2];
+}
+
+/// Median wall time [ms]; `cpu_ms` gets the median CPU time of the calling thread, which on one
+/// thread is the work itself, without the waits of a machine shared with other jobs.
 template <typename F>
-double median_ms(int reps, F&& f) {
-  std::vector<double> t;
+double median_ms(int reps, F&& f, double* cpu_ms = nullptr) {
+  std::vector<double> t, c;
   t.reserve(reps);
   f();  // warm-up (page faults, caches, OpenMP pool)
   for (int r = 0; r < reps; ++r) {
+    const double c0 = thread_cpu_ms();
     const auto a = std::chrono::steady_clock::now();
     f();
     const auto b = std::chrono::steady_clock::now();
+    c.push_back(thread_cpu_ms() - c0);
     t.push_back(std::chrono::duration<double, std::milli>(b - a).count());
   }
-  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
-  return t[t.size() / 2];
+  if (cpu_ms) *cpu_ms = median(c);
+  return median(t);
 }
 
 struct Row {
   std::string what;
   std::string points;
-  double ms_1t = 0.0, ms_2t = 0.0;
+  double ms_1t = 0.0, ms_2t = 0.0, cpu_1t = 0.0;
 };
 
 int run(const Options& o) {
@@ -71,7 +87,8 @@ int run(const Options& o) {
     Row r{what, points};
     for (int t : {1, 2}) {
       omp_set_num_threads(t);
-      (t == 1 ? r.ms_1t : r.ms_2t) = median_ms(reps, f);
+      if (t == 1) r.ms_1t = median_ms(reps, f, &r.cpu_1t);
+      else r.ms_2t = median_ms(reps, f);
     }
     std::cerr << "  " << what << ": " << r.ms_1t << " ms (1 thread), " << r.ms_2t << " ms (2 threads)\n";
     rows.push_back(r);
@@ -153,7 +170,11 @@ int run(const Options& o) {
   j["pairs_full"] = rfull.pairs;
   j["scaling"] = scaling;
   nlohmann::json stages = nlohmann::json::array();
-  for (const Row& r : rows) stages.push_back({{"what", r.what}, {"points", r.points}, {"ms_1t", r.ms_1t}, {"ms_2t", r.ms_2t}});
+  for (const Row& r : rows)
+    stages.push_back({{"what", r.what}, {"points", r.points}, {"ms_1t", r.ms_1t}, {"ms_2t", r.ms_2t}, {"cpu_ms_1t", r.cpu_1t}});
+  j["pipeline_cpu_ms_5x_1t"] = pipe5.cpu_1t;
+  j["pruned_cpu_ms_5x_1t"] = fr5.cpu_1t;
+  j["brute_cpu_ms_5x_1t"] = brute5.cpu_1t;
   j["stages"] = stages;
   if (o.json) {
     std::cout << j.dump() << std::endl;
@@ -163,12 +184,13 @@ int run(const Options& o) {
               "runs (brute force: %d on 5x, %d on full)\n",
               static_cast<unsigned long long>(frame.seed), full.width, full.height, frame.stalk_distance_m,
               100.0 * frame.visible_fraction, o.reps, o.brute_reps, o.brute_reps_full);
-  std::printf("| %-48s | %-26s | %10s | %10s |\n", "step", "points", "1 thread", "2 threads");
-  std::printf("|%s|%s|%s|%s|\n", std::string(50, '-').c_str(), std::string(28, '-').c_str(),
-              std::string(12, '-').c_str(), std::string(12, '-').c_str());
+  std::printf("| %-48s | %-26s | %10s | %10s | %12s |\n", "step", "points", "1 thread", "2 threads", "1 thread CPU");
+  std::printf("|%s|%s|%s|%s|%s|\n", std::string(50, '-').c_str(), std::string(28, '-').c_str(),
+              std::string(12, '-').c_str(), std::string(12, '-').c_str(), std::string(14, '-').c_str());
   for (const Row& r : rows) {
     if (r.ms_1t == 0.0 && r.ms_2t == 0.0) continue;
-    std::printf("| %-48s | %-26s | %7.3f ms | %7.3f ms |\n", r.what.c_str(), r.points.c_str(), r.ms_1t, r.ms_2t);
+    std::printf("| %-48s | %-26s | %7.3f ms | %7.3f ms | %9.3f ms |\n", r.what.c_str(), r.points.c_str(), r.ms_1t,
+                r.ms_2t, r.cpu_1t);
   }
   std::printf("\npairs: 5x %zu (brute %zu), full %zu; brute / frustum on 5x: %.0fx (1 thread), %.0fx (2 threads)\n",
               r5.pairs, r5_brute.pairs, rfull.pairs, brute5.ms_1t / fr5.ms_1t, brute5.ms_2t / fr5.ms_2t);

@@ -89,10 +89,57 @@ struct FactoredAcc {
   std::size_t pairs = 0, r_hat_clamped = 0, lever_clamped = 0;
 };
 
-inline void add_pair_factored(const Ray& r, const Eigen::Vector3d& p_o, const ControlParams& params, FactoredAcc& acc) {
-  const double len = r.len;
+/// Constants of the fast path of the kernel.
+struct KernelConsts {
+  double reach_sq;       ///< (d_c + d_0)^2, padded: squared-distance pre-test
+  double band;           ///< |approximate - exact| distance bound; decisions this close are redone exactly
+  double d_c, d_0, r_hat_min, lever_min, two_log_d0;
+  explicit KernelConsts(const ControlParams& p) {
+    const double reach = reach_distance(p);
+    reach_sq = reach * reach;
+    band = 1e-9 * (p.d_c + p.d_0) + 1e-12;
+    d_c = p.d_c; d_0 = p.d_0; r_hat_min = p.r_hat_min; lever_min = p.lever_min;
+    two_log_d0 = 2.0 * std::log(p.d_0);
+  }
+};
+
+void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const ControlParams& params, FactoredAcc& acc);
+
+/// The fast path: s decides eq. (9)'s condition exactly (pair_terms' own expression d.dot(p_o));
+/// the distance to the ray comes from the pre-test's perpendicular p_o - s d, which differs from
+/// pair_terms' |p_hat - p_o| by rounding only (~1e-16 relative). Whenever that distance is within
+/// `band` of a threshold (d_c + d_0, or d_c + r_hat_min for the clamp count) the pair is redone
+/// with pair_terms' exact arithmetic (add_pair_exact), so the decisions equal the oracle's.
+inline void add_pair_fast(const Ray& r, double ox, double oy, double oz, const ControlParams& params,
+                          const KernelConsts& kc, FactoredAcc& acc) {
+  const Eigen::Vector3d p_o(ox, oy, oz);
   const double s = r.d.dot(p_o);                 // pair_terms: s = d.dot(p_o), eq. (9) condition
-  if (!(s > 0.0 && s < len)) return;             // w_ij = 0 outside (0, |p_i|), eq. (9)
+  if (!(s > 0.0 && s < r.len)) return;           // w_ij = 0 outside (0, |p_i|), eq. (9)
+  const Eigen::Vector3d perp = s * r.d - p_o;    // p_hat - p_o, eq. (5) (s in (0, |p_i|))
+  const double dist_sq = perp.squaredNorm();     // squared distance to the ray
+  if (dist_sq >= kc.reach_sq) return;
+  const double dist = std::sqrt(dist_sq);        // distance to the ray
+  const double r_hat = dist - kc.d_c;            // eq. (6)
+  if (std::abs(r_hat - kc.d_0) <= kc.band || std::abs(r_hat - kc.r_hat_min) <= kc.band || !(dist > kc.band)) {
+    add_pair_exact(r, p_o, s, params, acc);
+    return;
+  }
+  if (r_hat >= kc.d_0) return;                   // outside the influence, eq. (7)
+  const double rc = std::max(r_hat, kc.r_hat_min);
+  const double lever = r.len - s;                // lever arm |p_hat - p_i|, eq. (9)
+  ++acc.pairs;
+  acc.r_hat_clamped += r_hat < kc.r_hat_min ? 1 : 0;
+  acc.lever_clamped += lever < kc.lever_min ? 1 : 0;
+  // eq. (7)-(8): |u| = 2 (d_0 - r) / den ln(d_0^2 / den), den = d_0^2 - (d_0 - r)^2
+  const double a = kc.d_0 - rc;
+  const double den = kc.d_0 * kc.d_0 - a * a;
+  const double c = 2.0 * a * (kc.two_log_d0 - std::log(den)) / (den * dist * std::max(lever, kc.lever_min));
+  acc.sum += c * perp;
+}
+
+/// pair_terms()' arithmetic step by step (s given, already inside (0, |p_i|)).
+void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const ControlParams& params, FactoredAcc& acc) {
+  const double len = r.len;
   const double s1 = r.p.dot(p_o) / len;          // nearest_ray_point: p_i' p_o / |p_i|, eq. (5)
   Eigen::Vector3d p_hat;
   if (s1 <= 0.0) p_hat.setZero();
@@ -253,7 +300,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
     return finish(rays, acc, m, params);
   };
   if (rays.empty() || m == 0) return done();
-  const double reach = reach_distance(params), reach_sq = reach * reach;
+  const double reach = reach_distance(params);
 
   // Rays in front of the camera use the bins; the rest ("odd" rays) are tested against everything.
   std::vector<std::uint32_t> regular, odd;
@@ -285,7 +332,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
 #pragma omp parallel num_threads(threads)
     {
       auto& mine = part[omp_get_thread_num()];
-#pragma omp for schedule(static)
+#pragma omp for schedule(dynamic, 8192)
       for (long j = 0; j < mo; ++j) {
         const Eigen::Vector3d& p = obs[j];
         const double z = p.z();
@@ -301,7 +348,8 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
     std::size_t total = 0;
     for (const auto& v : part) total += v.size();
     kept.reserve(total);
-    for (const auto& v : part) kept.insert(kept.end(), v.begin(), v.end());  // static schedule: ascending j
+    for (const auto& v : part) kept.insert(kept.end(), v.begin(), v.end());
+    std::sort(kept.begin(), kept.end());  // ascending j (a dynamic schedule mixes the chunks)
   }
 
   // Near obstacles (depth < kNearZ): no useful image window; every regular ray tests them.
@@ -375,6 +423,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
   }
 
   const long nr = static_cast<long>(regular.size());
+  const KernelConsts kc(params);
   std::size_t tested_total = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : tested_total)
   {
@@ -400,14 +449,13 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
           const std::uint32_t e = cell_start[row + cx1 + 1];
           for (std::uint32_t t = cell_start[row + cx0]; t < e; ++t) {
             ++tested;
-            if (!near_segment(r, sx[t], sy[t], sz[t], reach_sq)) continue;
-            add_pair_factored(r, Eigen::Vector3d(sx[t], sy[t], sz[t]), params, a);
+            add_pair_fast(r, sx[t], sy[t], sz[t], params, kc, a);
           }
         }
       }
       for (std::uint32_t j : near) {
         const Eigen::Vector3d& p_o = obs[j];
-        if (near_segment(r, p_o.x(), p_o.y(), p_o.z(), reach_sq)) add_pair_factored(r, p_o, params, a);
+        add_pair_fast(r, p_o.x(), p_o.y(), p_o.z(), params, kc, a);
       }
     }
     const long no = static_cast<long>(odd.size());
@@ -415,7 +463,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
     for (long q = 0; q < no; ++q) {
       const std::uint32_t i = odd[q];
       for (const Eigen::Vector3d& p_o : obs)
-        if (near_segment(rays[i], p_o.x(), p_o.y(), p_o.z(), reach_sq)) add_pair_factored(rays[i], p_o, params, facc[i]);
+        add_pair_fast(rays[i], p_o.x(), p_o.y(), p_o.z(), params, kc, facc[i]);
     }
     tested_total += tested;
   }
