@@ -1,0 +1,271 @@
+// unveil vine: the closed loop of Section VI on the virtual rig (UR5e at 2 ms, D435 at 15 fps,
+// pipeline, v_c2 sample-and-hold, wind), optionally recorded (--out DIR) with the paper's figures.
+// The summary is JSON on stdout; a short table and progress go to stderr.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "common.hpp"
+#include "registry.hpp"
+#include "unveil/io/cli_parse.hpp"
+#include "unveil/io/error.hpp"
+#include "unveil/io/pcd.hpp"
+#include "unveil/sim/recording.hpp"
+#include "unveil/sim/vine_loop.hpp"
+
+namespace fs = std::filesystem;
+
+namespace unveil::app {
+namespace {
+
+struct Options {
+  std::string scene_file, random_seed;
+  std::string q0, base;
+  std::string duration = "10";
+  std::string wind;
+  std::string rate = "paper", controller = "paper";
+  std::string out;
+  std::string frame_every = "1", joints_every = "1";
+  std::string latency;
+  std::string noise, seed = "0";
+  std::string render = "columns";
+  std::string range = "0.5";
+  std::string v2_max;
+  int threads = 0;
+  bool no_figures = false, force = false, quiet = false;
+  ControlOptions control;
+};
+
+long parse_int(const std::string& text, const std::string& what, long lo) {
+  const double v = parse_number(text, what);
+  if (v != std::floor(v) || v < static_cast<double>(lo) || v > 9.0e15)
+    throw Error(what + ": '" + text + "' must be an integer >= " + std::to_string(lo));
+  return static_cast<long>(v);
+}
+
+std::string figure_script() {
+  if (const char* env = std::getenv("UNVEIL_VINE_FIGURES")) return env;
+  return (fs::path(__FILE__).parent_path().parent_path() / "plots" / "vine_figures.py").string();
+}
+
+std::string find_python() {
+  std::vector<std::string> cands;
+  if (const char* env = std::getenv("UNVEIL_PYTHON")) cands.push_back(env);
+  cands.push_back("python3");
+  cands.push_back("/usr/bin/python3");
+  for (const auto& c : cands) {
+    const std::string cmd = "'" + c + "' -c 'import matplotlib' >/dev/null 2>&1";
+    if (std::system(cmd.c_str()) == 0) return c;
+  }
+  return {};
+}
+
+nlohmann::json summary_out(const sim::VineSummary& s) {
+  nlohmann::json j = nlohmann::json::parse(sim::summary_json(sim::RecordingSetup{}, &s));
+  j.erase("setup");
+  j.erase("complete");
+  return j;
+}
+
+/// Progress on stderr about once per simulated second.
+struct Progress : sim::VineLoopObserver {
+  sim::VineLoopObserver* next = nullptr;
+  bool quiet = false;
+  double next_print = 1.0;
+  long last_n = 0;
+  void on_frame(const sim::FrameRecord& f) override {
+    if (f.pipeline) last_n = static_cast<long>(f.pipeline->v2.n);
+    if (next) next->on_frame(f);
+  }
+  void on_cycle(const sim::CycleRecord& c) override {
+    if (!quiet && c.t + 1e-9 >= next_print) {
+      std::fprintf(stderr, "unveil vine: t = %4.1f s  distance %.3f m  theta %.3f rad  OOI points %ld\n", c.t,
+                   c.distance_m, c.theta_rad, last_n);
+      next_print += 1.0;
+    }
+    if (next) next->on_cycle(c);
+  }
+};
+
+int run(const Options& o) {
+  if (!o.scene_file.empty() && !o.random_seed.empty()) throw Error("give --scene or --random-scene, not both");
+  sim::VineScene scene;
+  std::string scene_name = "default";
+  if (!o.scene_file.empty()) {
+    scene = sim::load_scene_yaml(o.scene_file);
+    scene_name = o.scene_file;
+  } else if (!o.random_seed.empty()) {
+    const long s = parse_int(o.random_seed, "--random-scene", 0);
+    scene = sim::random_scene(static_cast<std::uint64_t>(s));
+    scene_name = "random:" + std::to_string(s);
+  } else {
+    scene = sim::default_scene();
+  }
+  if (!o.wind.empty()) {
+    if (o.wind == "off") {
+      scene.wind.amplitude = 0.0;
+    } else {
+      const auto w = parse_number_list(o.wind, 2, "--wind");
+      scene.wind.amplitude = w[0];
+      scene.wind.frequency = w[1];
+    }
+    if (const std::string e = scene.wind.validate(); !e.empty()) throw Error("--wind: " + e);
+  }
+
+  sim::VineLoopConfig cfg;
+  cfg.duration_s = parse_number(o.duration, "--duration");
+  cfg.rate = sim::parse_v2_rate(o.rate);
+  cfg.controller = sim::parse_vine_controller(o.controller);
+  cfg.loop.control = o.control.resolve(nullptr);
+  if (o.control.radius) scene.roi_radius = *o.control.radius;
+  cfg.ooi_range_m = parse_number(o.range, "--ooi-range");
+  cfg.threads = o.threads;
+  if (o.render == "columns") cfg.render_columns = true;
+  else if (o.render == "full") cfg.render_columns = false;
+  else throw Error("--render: '" + o.render + "' must be columns or full");
+  if (!o.v2_max.empty()) {
+    if (o.v2_max == "off") {
+      cfg.v_c2_max_linear = cfg.v_c2_max_angular = 0.0;
+    } else {
+      const auto v = parse_number_list(o.v2_max, 2, "--v2-max");
+      cfg.v_c2_max_linear = v[0];
+      cfg.v_c2_max_angular = v[1];
+    }
+  }
+  if (!o.latency.empty()) cfg.latency_s = parse_number(o.latency, "--latency") / 1000.0;
+  if (!o.noise.empty()) cfg.render.noise_c = parse_number(o.noise, "--noise");
+  cfg.render.seed = static_cast<std::uint64_t>(parse_int(o.seed, "--seed", 0));
+  if (!o.q0.empty()) {
+    const auto q = parse_number_list(o.q0, 6, "--q0");
+    cfg.q0 = Eigen::Map<const JointVector>(q.data());
+  }
+  if (!o.base.empty()) {
+    const auto b = parse_number_list(o.base, 4, "--base");
+    cfg.T_world_base = sim::base_from_xyz_yaw(b[0], b[1], b[2], b[3]);
+  }
+  if (const std::string e = cfg.validate(); !e.empty()) throw Error("bad parameter: " + e);
+
+  sim::RecordingOptions ro;
+  ro.frame_every = static_cast<int>(parse_int(o.frame_every, "--frame-every", 1));
+  ro.joints_every = static_cast<int>(parse_int(o.joints_every, "--joints-every", 1));
+
+  std::unique_ptr<sim::RecordingWriter> writer;
+  if (!o.out.empty()) {
+    std::error_code ec;
+    if (fs::exists(o.out, ec)) {
+      if (!fs::is_directory(o.out, ec)) throw Error("--out " + o.out + ": exists and is not a directory");
+      if (!fs::is_empty(o.out, ec) && !o.force)
+        throw Error("--out " + o.out + ": directory is not empty (use --force to write into it)");
+      if (o.force) fs::remove_all(fs::path(o.out) / "frames", ec);
+    }
+    sim::RecordingSetup setup;
+    setup.scene = scene_name;
+    setup.control = cfg.loop.control;
+    setup.control.roi_radius = scene.roi_radius;
+    setup.ooi_range_m = cfg.ooi_range_m;
+    setup.every = cfg.every;
+    setup.camera_fps = cfg.camera_fps;
+    setup.robot_period = cfg.loop.robot_period;
+    setup.low_pass_pole = cfg.loop.low_pass_pole;
+    setup.rate = sim::to_string(cfg.rate);
+    setup.controller = sim::to_string(cfg.controller);
+    setup.roi_center_world = scene.roi_center_world();
+    setup.T_world_base = cfg.T_world_base;
+    setup.T_flange_cam = cfg.T_flange_cam;
+    writer = std::make_unique<sim::RecordingWriter>(o.out, setup, ro);
+    write_file_atomic((fs::path(o.out) / "scene.yaml").string(), sim::scene_to_yaml(scene));
+  }
+
+  Progress progress;
+  progress.quiet = o.quiet;
+  progress.next = writer.get();
+  const sim::VineSummary s = sim::run_vine_loop(scene, cfg, &progress);
+  if (writer) writer->finish(s);
+
+  nlohmann::json j = summary_out(s);
+  j["scene"] = scene_name;
+  if (writer) j["out"] = o.out;
+
+  if (!o.quiet) {
+    std::fprintf(stderr,
+                 "unveil vine: %s controller, rate %s, %s, %.1f s simulated in %.2f s wall\n"
+                 "  distance to the ROI centre  %.3f m -> %.4f m (r = %.2f m)\n"
+                 "  centring angle theta        %.3f rad -> %.4f rad\n"
+                 "  visible OOI points          %ld at first detection (t = %.2f s) -> %ld at the end\n"
+                 "  visible fraction (truth)    %.3f -> %.3f\n"
+                 "  time to ROI / to settle     %.2f s / %.2f s\n"
+                 "  pipeline ms (median / max)  %.1f / %.1f   joint limits %s (speed ratio %.3f)\n",
+                 s.controller.c_str(), s.rate.c_str(), scene_name.c_str(), s.duration_s, s.wall_s,
+                 s.start_distance_m, s.final_distance_m, s.roi_radius_m, s.start_theta_rad, s.final_theta_rad,
+                 s.visible_first_detection, s.time_detection_s, s.visible_final, s.initial_visible_fraction,
+                 s.final_visible_fraction, s.time_roi_s, s.time_settle_s, s.median_pipeline_ms, s.max_pipeline_ms,
+                 s.limits_ok ? "respected" : "EXCEEDED", s.max_joint_speed_ratio);
+  }
+
+  int rc = 0;
+  if (writer && !o.no_figures) {
+    const std::string py = find_python();
+    const std::string script = figure_script();
+    if (py.empty()) {
+      std::cerr << "unveil vine: no Python 3 with matplotlib (set UNVEIL_PYTHON); the recording is written, the "
+                   "figures are not (rerun with --no-figures to skip them)"
+                << std::endl;
+      rc = 1;
+    } else {
+      const std::string cmd = "'" + py + "' '" + script + "' '" + o.out + "' 1>&2";
+      if (std::system(cmd.c_str()) != 0) {
+        std::cerr << "unveil vine: the figure script failed: " << cmd << std::endl;
+        rc = 1;
+      } else if (!o.quiet) {
+        std::cerr << "unveil vine: figures in " << o.out << "/fig7_views.png fig8a_path.png fig8b_visible.png fig9_distance.png"
+                  << std::endl;
+      }
+    }
+  }
+  std::cout << j.dump() << std::endl;
+  return rc;
+}
+
+const Registrar reg(
+    "vine",
+    "The closed loop of Section VI on the virtual rig: UR5e (2 ms) + D435 (15 fps) + pipeline + v_c2, on the mock vine; "
+    "summary JSON on stdout, recording with --out",
+    [](CLI::App& sub) -> std::function<int()> {
+      auto o = std::make_shared<Options>();
+      sub.add_option("--scene", o->scene_file, "scene YAML (default: the built-in scene, = data/vine/scene.yaml)");
+      sub.add_option("--random-scene", o->random_seed, "a seeded random vine scene instead");
+      sub.add_option("--q0", o->q0, "start joints Q1,...,Q6 [rad] (default: IK to the scene's approach start)");
+      sub.add_option("--base", o->base, "UR5e base in the world X,Y,Z,YAW [m, rad] (default 0.4,-0.6,0.75,pi/2)");
+      sub.add_option("--duration", o->duration, "simulated time [s] (default 10)");
+      sub.add_option("--wind", o->wind, "leaf sway AMPLITUDE,FREQUENCY [rad, Hz], or off (default: the scene's, 0.08,0.5)");
+      sub.add_option("--rate", o->rate,
+                     "paper: v_c2 once per frame, held after the measured compute time; every-cycle: recomputed every "
+                     "2 ms from the latest frame (default paper)");
+      sub.add_option("--controller", o->controller, "paper (v_c1 + v_c2) or reach-only (v_c1 alone) (default paper)");
+      sub.add_option("--out", o->out, "record the run into DIR (frames/, frames.csv, joints.csv, twists.csv, summary.json, figures)");
+      sub.add_option("--frame-every", o->frame_every, "with --out: write every N-th frame's PCD (default 1)");
+      sub.add_option("--joints-every", o->joints_every, "with --out: joints/twists row every N cycles (default 1 = 2 ms)");
+      sub.add_option("--latency", o->latency, "fixed v_c2 latency [ms] instead of the measured pipeline time");
+      sub.add_option("--noise", o->noise, "depth noise c of sigma = c z^2 [1/m] (default 0.0025)");
+      sub.add_option("--seed", o->seed, "noise seed of the first frame (frame k uses SEED + k) (default 0)");
+      sub.add_option("--render", o->render,
+                     "columns: render only the pixels the 5x undersampling keeps (same rays); full: 1280x720 then "
+                     "undersample (default columns)");
+      sub.add_option("--v2-max", o->v2_max,
+                     "saturation of v_c2 V,W [m/s, rad/s] keeping its direction, or off (the paper's raw v_c2) "
+                     "(default 0.1,0.5)");
+      sub.add_option("--ooi-range", o->range, "detection range of the stalk [m] (default 0.5, Section VI)");
+      sub.add_option("--threads", o->threads, "pipeline threads (0: all)");
+      sub.add_flag("--no-figures", o->no_figures, "with --out: no PNG figures");
+      sub.add_flag("--force", o->force, "with --out: write into a non-empty directory");
+      sub.add_flag("--quiet", o->quiet, "no progress or table on stderr");
+      o->control.add_to(sub);
+      return [o] { return run(*o); };
+    });
+
+}  // namespace
+}  // namespace unveil::app

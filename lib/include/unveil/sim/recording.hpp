@@ -1,0 +1,148 @@
+// The recording of a vine run (`unveil vine --out DIR`) and its reader (`unveil replay DIR`).
+//
+//   DIR/frames/NNNNNN.pcd  camera frame NNNNNN (from 0) as the camera gave it, 5x undersampled
+//                          (organized 256 x 720, invalid points as (0,0,0)), x y z rgb label
+//                          (label = the renderer's truth, 1 = stalk; the pipeline ignores it and
+//                          segments by colour), binary_compressed. With --frame-every N only every
+//                          N-th frame is written.
+//   DIR/frames.csv         one row per camera frame: index, file (empty if not written), capture and
+//                          arrival time, pipeline ms, n, m, pairs, clamp counts, the v_c2 the loop
+//                          computed, the camera pose at capture, the truth on the rendered pixels.
+//   DIR/joints.csv         t, q1..q6 [rad], camera pose T_world_cam (x y z [m], qw qx qy qz),
+//                          distance to the ROI centre [m], theta of eq. (4) [rad]; every robot cycle
+//                          (2 ms) or every --joints-every cycles, and always at the capture cycles.
+//   DIR/twists.csv         t, v_c1, v_c2 (held, as used), u_c = v_c1 + v_c2 (eq. (1)), u_c after the
+//                          low-pass filter (what the stepper got); same rows as joints.csv.
+//   DIR/summary.json       the set-up (to process the frames again) and the figures of merit.
+//
+// Times are seconds from the start; a row's pose is the one its cycle computed v_c1 at. Twists are
+// camera body twists [v; w]. Numbers are written with 17 significant digits (read back exactly).
+// Every file is written to a temporary name and renamed into place. A run that is killed leaves
+// complete files only: each frame PCD before its row in frames.csv (rewritten after every frame),
+// joints.csv and twists.csv rewritten every second of simulated time, summary.json at the start
+// ("complete": false, with the set-up) and at the end.
+#pragma once
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "unveil/control/params.hpp"
+#include "unveil/control/types.hpp"
+#include "unveil/robot/ur5e.hpp"
+#include "unveil/sim/vine_loop.hpp"
+
+namespace unveil::sim {
+
+struct FrameRow {
+  int index = 0;
+  std::string file;  ///< relative to DIR ("frames/000012.pcd"); empty when not written
+  double t_capture = 0.0, t_arrival = 0.0, ms = 0.0;
+  long n = 0, m = 0, pairs = 0, r_hat_clamped = 0, lever_clamped = 0;
+  Twist v_c2 = Twist::Zero();  ///< as the live loop computed it from this frame
+  Eigen::Vector3d p_world_cam = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_world_cam = Eigen::Quaterniond::Identity();
+  long stalk_pixels_visible = 0, stalk_pixels_unoccluded = 0;
+  double visible_fraction = 0.0;
+  double render_ms = 0.0;
+  bool operator==(const FrameRow& o) const;
+};
+
+struct JointRow {
+  double t = 0.0;
+  JointVector q = JointVector::Zero();
+  Eigen::Vector3d p_world_cam = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q_world_cam = Eigen::Quaterniond::Identity();
+  double distance_m = 0.0, theta_rad = 0.0;
+  bool operator==(const JointRow& o) const;
+};
+
+struct TwistRow {
+  double t = 0.0;
+  Twist v_c1 = Twist::Zero(), v_c2 = Twist::Zero(), u_c = Twist::Zero(), u_c_filtered = Twist::Zero();
+  bool operator==(const TwistRow& o) const;
+};
+
+/// What it takes to process the frames again, and how they were recorded (summary.json "setup").
+struct RecordingSetup {
+  std::string scene = "default";  ///< scene description (file, "default", "random:SEED")
+  ControlParams control;          ///< d_c, d_0, k, k_p, k_o, r, clamps
+  double ooi_range_m = 0.5;
+  int every = 5;                  ///< undersampling already applied to the recorded frames
+  double camera_fps = 15.0, robot_period = 0.002, low_pass_pole = -2.5;
+  std::string rate = "paper", controller = "paper";
+  Eigen::Vector3d roi_center_world = Eigen::Vector3d::Zero();
+  Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_flange_cam = Eigen::Isometry3d::Identity();
+  int frame_every = 1, joints_every = 1;
+  bool operator==(const RecordingSetup& o) const;
+};
+
+struct RecordingOptions {
+  int frame_every = 1;        ///< write every N-th frame's PCD
+  int joints_every = 1;       ///< joints.csv / twists.csv every N robot cycles (capture cycles always)
+  double checkpoint_s = 1.0;  ///< rewrite the CSVs every this much simulated time
+  std::string validate() const;
+};
+
+/// Writes a recording while the loop runs (it is the loop's observer). Progress on stderr is the
+/// caller's business: frames_written() says how many frames are complete on disk.
+class RecordingWriter : public VineLoopObserver {
+ public:
+  /// Creates DIR and DIR/frames; writes summary.json with the set-up and "complete": false.
+  RecordingWriter(std::string dir, const RecordingSetup& setup, RecordingOptions options = {});
+  void on_cycle(const CycleRecord& c) override;
+  void on_frame(const FrameRecord& f) override;
+  /// Writes the CSVs and summary.json (complete: true) with the figures of merit.
+  void finish(const VineSummary& summary);
+  int frames_written() const { return frames_written_; }
+  const std::string& dir() const { return dir_; }
+
+ private:
+  void checkpoint();
+  std::string dir_;
+  RecordingSetup setup_;
+  RecordingOptions options_;
+  std::vector<FrameRow> frames_;
+  std::vector<JointRow> joints_;
+  std::vector<TwistRow> twists_;
+  long cycle_ = 0;
+  double last_checkpoint_t_ = 0.0;
+  int frames_written_ = 0;
+};
+
+struct Recording {
+  std::vector<FrameRow> frames;
+  std::vector<JointRow> joints;
+  std::vector<TwistRow> twists;
+  RecordingSetup setup;
+  bool complete = false;       ///< summary.json says the run finished
+  std::string summary_json;    ///< summary.json as text
+};
+
+/// "frames/NNNNNN.pcd".
+std::string frame_file_name(int index);
+
+/// The CSV texts (header line + rows) and their parsers; parse errors throw Error naming
+/// `name`, the line and the column.
+std::string frames_csv(const std::vector<FrameRow>& rows);
+std::string joints_csv(const std::vector<JointRow>& rows);
+std::string twists_csv(const std::vector<TwistRow>& rows);
+std::vector<FrameRow> parse_frames_csv(const std::string& text, const std::string& name);
+std::vector<JointRow> parse_joints_csv(const std::string& text, const std::string& name);
+std::vector<TwistRow> parse_twists_csv(const std::string& text, const std::string& name);
+
+/// summary.json text: {"complete", "setup": {...}, the VineSummary keys (final_distance_m, ...)}.
+std::string summary_json(const RecordingSetup& setup, const VineSummary* summary);
+RecordingSetup parse_setup_json(const std::string& text, const std::string& name, bool* complete = nullptr);
+
+/// Reads DIR: summary.json (required, for the set-up), frames.csv (required), joints.csv and
+/// twists.csv (if present). Throws Error naming the file.
+Recording read_recording(const std::string& dir);
+
+/// The camera pose of the joints row at time t (within 1e-9 s), if there is one.
+std::optional<Eigen::Isometry3d> pose_at(const std::vector<JointRow>& rows, double t);
+Eigen::Isometry3d pose_of(const Eigen::Vector3d& p, const Eigen::Quaterniond& q);
+
+}  // namespace unveil::sim

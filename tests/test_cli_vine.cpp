@@ -1,0 +1,177 @@
+// `unveil vine` and `unveil replay` end to end: replay of the shipped recording (data/vine_run)
+// gives the v_c2 the live loop logged; a corrupt or missing frame is reported and skipped; shard
+// outputs concatenate to the whole; a live run's recording replays to its own v_c2 and never
+// exceeds the joint limits.
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "support.hpp"
+#include "unveil/io/pcd.hpp"
+#include "unveil/robot/stepper.hpp"
+#include "unveil/sim/recording.hpp"
+
+using namespace unveil;
+using namespace unveil::sim;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<nlohmann::json> json_lines(const std::string& out) {
+  std::vector<nlohmann::json> v;
+  std::istringstream is(out);
+  std::string line;
+  while (std::getline(is, line))
+    if (!line.empty()) v.push_back(nlohmann::json::parse(line));
+  return v;
+}
+
+Twist twist_of(const nlohmann::json& a) {
+  Twist t;
+  for (int i = 0; i < 6; ++i) t(i) = a.at(static_cast<std::size_t>(i)).get<double>();
+  return t;
+}
+
+double rel_diff(const Twist& a, const Twist& b) {
+  const double s = std::max(a.norm(), b.norm());
+  return s == 0.0 ? 0.0 : (a - b).norm() / s;
+}
+
+// Replay output without the wall-time field, which differs between runs.
+std::string without_ms(const std::string& out) {
+  std::string s;
+  for (auto j : json_lines(out)) {
+    j.erase("ms");
+    s += j.dump() + "\n";
+  }
+  return s;
+}
+
+// Every replayed frame against the live loop's own log: v_c2 from frames.csv, v_c1 from twists.csv.
+void check_replay_matches(const std::string& dir, const std::string& replay_out) {
+  const Recording rec = read_recording(dir);
+  const auto lines = json_lines(replay_out);
+  std::size_t recorded = 0, with_ooi = 0;
+  for (const auto& f : rec.frames) recorded += f.file.empty() ? 0 : 1;
+  REQUIRE(lines.size() == recorded);
+  std::size_t k = 0;
+  for (const auto& f : rec.frames) {
+    if (f.file.empty()) continue;
+    const auto& j = lines[k++];
+    INFO("frame " << f.file);
+    CHECK(j.at("frame").get<int>() == f.index);
+    CHECK(j.at("t").get<double>() == f.t_capture);
+    CHECK(j.at("n").get<long>() == f.n);
+    CHECK(j.at("m").get<long>() == f.m);
+    CHECK(j.at("pairs").get<long>() == f.pairs);
+    CHECK(rel_diff(twist_of(j.at("v_c2")), f.v_c2) <= 1e-9);
+    with_ooi += f.n > 0 ? 1 : 0;
+    // v_c1 from the logged pose equals the v_c1 the loop used in the capture cycle.
+    const auto it = std::find_if(rec.twists.begin(), rec.twists.end(), [&](const TwistRow& w) { return w.t == f.t_capture; });
+    REQUIRE(it != rec.twists.end());
+    CHECK(rel_diff(twist_of(j.at("v_c1")), it->v_c1) <= 1e-9);
+    CHECK(rel_diff(twist_of(j.at("u_c")), twist_of(j.at("v_c1")) + twist_of(j.at("v_c2"))) <= 1e-12);
+  }
+  CHECK(with_ooi > 0);  // some frames do see the stalk, so the comparison is not of zeros only
+}
+
+}  // namespace
+
+TEST_CASE("replay: the shipped recording gives the v_c2 its live loop logged", "[replay]") {
+  const std::string dir = test::source_path("data/vine_run");
+  const auto r = test::run_unveil("replay '" + dir + "'");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  check_replay_matches(dir, r.out);
+  const Recording rec = read_recording(dir);
+  CHECK(rec.complete);
+  const auto s = nlohmann::json::parse(rec.summary_json);
+  for (const char* key : {"final_distance_m", "final_theta_rad", "visible_first_detection", "visible_final",
+                          "final_visible_fraction", "roi_radius_m", "max_pipeline_ms"})
+    CHECK(s.contains(key));
+}
+
+TEST_CASE("replay: --shard outputs concatenate to the whole, --jobs keeps frame order", "[replay]") {
+  const std::string dir = test::source_path("data/vine_run");
+  const auto whole = test::run_unveil("replay '" + dir + "'");
+  REQUIRE(whole.exit_code == 0);
+  std::string cat;
+  for (int i = 1; i <= 3; ++i) {
+    const auto part = test::run_unveil("replay '" + dir + "' --shard " + std::to_string(i) + "/3");
+    REQUIRE(part.exit_code == 0);
+    cat += part.out;
+  }
+  CHECK(without_ms(cat) == without_ms(whole.out));
+  const auto jobs = test::run_unveil("replay '" + dir + "' --jobs 2");
+  REQUIRE(jobs.exit_code == 0);
+  CHECK(without_ms(jobs.out) == without_ms(whole.out));
+  CHECK(test::run_unveil("replay '" + dir + "' --shard 4/3").exit_code == 1);
+  CHECK(test::run_unveil("replay '" + dir + "' --shard 2").exit_code == 1);
+}
+
+TEST_CASE("replay: a corrupt and a missing frame are reported by name and skipped", "[replay]") {
+  const std::string dir = test::temp_dir() + "/run";
+  fs::copy(test::source_path("data/vine_run"), dir, fs::copy_options::recursive);
+  const Recording rec = read_recording(dir);
+  std::vector<std::string> files;
+  for (const auto& f : rec.frames)
+    if (!f.file.empty()) files.push_back(f.file);
+  REQUIRE(files.size() >= 3);
+  test::write_text(dir + "/" + files[1], "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
+                                         "COUNT 1 1 1\nWIDTH 5\nHEIGHT 1\nPOINTS 5\nDATA binary_compressed\n\x01\x02");
+  fs::remove(dir + "/" + files[2]);
+  const auto r = test::run_unveil("replay '" + dir + "' --jobs 2");
+  CHECK(r.exit_code == 1);
+  CHECK(r.err.find(files[1]) != std::string::npos);
+  CHECK(r.err.find(files[2]) != std::string::npos);
+  CHECK(r.err.find("2 of " + std::to_string(files.size()) + " frames failed") != std::string::npos);
+  const auto lines = json_lines(r.out);
+  CHECK(lines.size() == files.size() - 2);  // the rest still processed, in order
+  for (std::size_t k = 1; k < lines.size(); ++k) CHECK(lines[k].at("frame").get<int>() > lines[k - 1].at("frame").get<int>());
+}
+
+TEST_CASE("vine: a recorded live run replays to its own v_c2 and respects the joint limits", "[vine]") {
+  const std::string dir = test::temp_dir() + "/live";
+  const auto r = test::run_unveil("vine --duration 2.4 --out '" + dir + "' --frame-every 6 --no-figures --quiet");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto s = nlohmann::json::parse(r.out);
+  for (const char* key : {"final_distance_m", "final_theta_rad", "visible_first_detection", "visible_final",
+                          "final_visible_fraction", "roi_radius_m", "max_pipeline_ms", "time_detection_s"})
+    CHECK(s.contains(key));
+  CHECK(s.at("limits_ok").get<bool>());
+  CHECK(s.at("frames").get<int>() == 36);
+  const Recording rec = read_recording(dir);
+  CHECK(rec.complete);
+  CHECK(rec.frames.size() == 36);
+  CHECK(rec.joints.size() == 1200);  // every 2 ms
+  // Joint speed and position limits, checked on the log: consecutive rows 2 ms apart.
+  const StepperParams lim;
+  for (std::size_t k = 1; k < rec.joints.size(); ++k) {
+    const double dt = rec.joints[k].t - rec.joints[k - 1].t;
+    for (int j = 0; j < 6; ++j) {
+      REQUIRE(std::abs(rec.joints[k].q(j) - rec.joints[k - 1].q(j)) <= lim.max_joint_speed(j) * dt * (1 + 1e-6));
+      REQUIRE(rec.joints[k].q(j) >= lim.q_min(j));
+      REQUIRE(rec.joints[k].q(j) <= lim.q_max(j));
+    }
+  }
+  const auto rp = test::run_unveil("replay '" + dir + "'");
+  INFO(rp.err);
+  REQUIRE(rp.exit_code == 0);
+  check_replay_matches(dir, rp.out);
+}
+
+TEST_CASE("vine: bad options are one-line errors", "[vine]") {
+  auto r = test::run_unveil("vine --rate fast --duration 0.1");
+  CHECK(r.exit_code == 1);
+  CHECK(r.err.find("every-cycle") != std::string::npos);
+  r = test::run_unveil("vine --controller none --duration 0.1");
+  CHECK(r.exit_code == 1);
+  r = test::run_unveil("vine --q0 1,2,3 --duration 0.1");
+  CHECK(r.exit_code == 1);
+  CHECK(r.err.find("--q0") != std::string::npos);
+  r = test::run_unveil("replay /nonexistent/dir");
+  CHECK(r.exit_code == 1);
+  CHECK(r.err.find("/nonexistent/dir") != std::string::npos);
+}

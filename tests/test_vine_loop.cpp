@@ -1,0 +1,148 @@
+// The closed loop of Section VI on the virtual rig (sim/vine_loop.hpp): a short run on the default
+// scene reaches the ROI and raises the visible OOI count; limits are never exceeded; the pipeline
+// is deterministic and equals the brute-force v_c2; the IK reproduces the start pose.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "support.hpp"
+#include "unveil/control/unveil.hpp"
+#include "unveil/io/error.hpp"
+#include "unveil/io/pcd.hpp"
+#include "unveil/sim/vine_loop.hpp"
+
+using namespace unveil;
+using namespace unveil::sim;
+
+namespace {
+
+double rel_diff(const Twist& a, const Twist& b) { return (a - b).norm() / std::max(1e-300, std::max(a.norm(), b.norm())); }
+
+// Checks every cycle against the stepper's limits, independently of the loop's own bookkeeping.
+struct LimitChecker : VineLoopObserver {
+  StepperParams limits;
+  long cycles = 0, frames = 0, violations = 0;
+  double max_speed_ratio = 0.0;
+  JointVector prev_q;
+  bool have_prev = false;
+  double dt = 0.002;
+  void on_cycle(const CycleRecord& c) override {
+    ++cycles;
+    for (int j = 0; j < 6; ++j) {
+      max_speed_ratio = std::max(max_speed_ratio, std::abs(c.qdot(j)) / limits.max_joint_speed(j));
+      if (c.q(j) < limits.q_min(j) || c.q(j) > limits.q_max(j)) ++violations;
+      // the joints actually moved no faster than the limit between two cycle starts
+      if (have_prev && std::abs(c.q(j) - prev_q(j)) > limits.max_joint_speed(j) * dt * (1 + 1e-9)) ++violations;
+    }
+    prev_q = c.q;
+    have_prev = true;
+  }
+  void on_frame(const FrameRecord& f) override {
+    ++frames;
+    REQUIRE(f.frame != nullptr);
+    REQUIRE(f.pipeline != nullptr);
+    CHECK(f.t_arrival >= f.t_capture);
+  }
+};
+
+}  // namespace
+
+TEST_CASE("vine loop: a short run on the default scene reaches the ROI and raises the visible count", "[vine]") {
+  const VineScene scene = default_scene();
+  VineLoopConfig cfg;
+  cfg.duration_s = 4.0;
+  cfg.latency_s = 0.067;  // deterministic: one camera period, as the paper's ~67 ms
+  LimitChecker chk;
+  chk.limits = cfg.loop.stepper;
+  const VineSummary s = run_vine_loop(scene, cfg, &chk);
+  INFO("start " << s.start_distance_m << " m, final " << s.final_distance_m << " m, theta " << s.final_theta_rad
+                << ", visible " << s.visible_first_detection << " -> " << s.visible_final);
+  CHECK(s.start_distance_m > cfg.ooi_range_m + 0.3);  // starts beyond the detection range
+  CHECK(s.time_detection_s > 0.0);                      // nothing detected at first ...
+  CHECK(s.visible_first_detection > 0);                 // ... then the stalk comes into range
+  CHECK(s.final_distance_m <= s.roi_radius_m + 0.01);   // objective 1
+  CHECK(s.final_theta_rad < 0.1);                       // objective 2
+  // Objective 3: once in range the pipeline sees far more of the stalk than at first detection.
+  // (The end count is not asserted: on this scene the camera dives into the ROI and loses the
+  // stalk, see the README's Section VI notes.)
+  CHECK(s.visible_max >= 3 * s.visible_first_detection);
+  CHECK(s.visible_max > 50);
+  CHECK(s.frames == 60);                                // 15 fps for 4 s
+  CHECK(chk.frames == 60);
+  CHECK(chk.cycles == 2000);
+  CHECK(chk.violations == 0);
+  CHECK(chk.max_speed_ratio <= 1.0 + 1e-9);
+  CHECK(s.limits_ok);
+  CHECK(s.max_joint_speed_ratio <= 1.0 + 1e-9);
+}
+
+TEST_CASE("vine loop: reach-only moves on v_c1 alone", "[vine]") {
+  struct V2Zero : VineLoopObserver {
+    double max_v_c2 = 0.0;
+    void on_cycle(const CycleRecord& c) override { max_v_c2 = std::max(max_v_c2, c.v_c2.norm()); }
+  } obs;
+  VineLoopConfig cfg;
+  cfg.duration_s = 2.5;
+  cfg.controller = VineController::reach_only;
+  cfg.latency_s = 0.067;
+  const VineSummary s = run_vine_loop(default_scene(), cfg, &obs);
+  CHECK(obs.max_v_c2 == 0.0);
+  CHECK(s.controller == "reach-only");
+  CHECK(s.limits_ok);
+  CHECK(s.final_distance_m < s.start_distance_m - 0.3);
+}
+
+TEST_CASE("vine loop: the camera IK reproduces the approach start inside the limits", "[vine]") {
+  const Ur5e arm;
+  const StepperParams limits;
+  const VineScene scene = default_scene();
+  const Eigen::Isometry3d T_base_cam = default_T_world_base().inverse() * scene.T_world_cam_start();
+  const JointVector q = solve_camera_ik(arm, T_base_cam, limits);
+  const Eigen::Isometry3d T = arm.fk_cam(q);
+  CHECK((T.translation() - T_base_cam.translation()).norm() < 1e-9);
+  CHECK((T.linear() - T_base_cam.linear()).norm() < 1e-9);
+  for (int j = 0; j < 6; ++j) {
+    CHECK(q(j) > limits.q_min(j) + limits.limit_margin);
+    CHECK(q(j) < limits.q_max(j) - limits.limit_margin);
+  }
+  // An unreachable pose is an error, not a wrong answer.
+  Eigen::Isometry3d far = T_base_cam;
+  far.translation() += Eigen::Vector3d(3, 0, 0);
+  CHECK_THROWS_AS(solve_camera_ik(arm, far, limits), Error);
+}
+
+TEST_CASE("vine pipeline: deterministic across threads and equal to the brute-force v_c2", "[vine]") {
+  const PcdCloud in = read_pcd(test::source_path("data/vine/frame_3_d032.pcd"));  // 0.32 m, partly occluded
+  VinePipelineParams p;
+  p.threads = 1;
+  const PipelineResult a = run_vine_pipeline(in.cloud, p);
+  p.threads = 2;
+  const PipelineResult b = run_vine_pipeline(in.cloud, p);
+  REQUIRE(a.v2.n > 0);
+  REQUIRE(a.v2.pairs > 0);
+  CHECK(a.v2.v_c2 == b.v2.v_c2);  // bit for bit
+  CHECK(a.v2.pairs == b.v2.pairs);
+  const UnveilResult brute = unveil_velocity_brute(a.ooi, a.obstacles, p.control);
+  CHECK(brute.pairs == a.v2.pairs);
+  CHECK(rel_diff(brute.v_c2, a.v2.v_c2) < 1e-9);
+  // The clamp study's own sum over pairs is the same v_c2, and its groups are consistent.
+  const ClampShare c = clamp_share(a.ooi, a.obstacles, p.control);
+  CHECK(c.pairs == a.v2.pairs);
+  CHECK(c.r_hat_clamped == a.v2.r_hat_clamped);
+  CHECK(c.lever_clamped == a.v2.lever_clamped);
+  CHECK(rel_diff(c.v_c2, a.v2.v_c2) < 1e-9);
+  CHECK(c.w_sum_clamped <= c.w_sum * (1 + 1e-12));
+  CHECK(c.either_clamped <= c.r_hat_clamped + c.lever_clamped);
+  // Every OOI point within the 0.5 m range: the pipeline's detection range.
+  for (const auto& p_i : a.ooi) CHECK(p_i.norm() <= 0.5 + 1e-6);
+}
+
+TEST_CASE("vine loop: bad configuration is reported by field", "[vine]") {
+  VineLoopConfig cfg;
+  cfg.duration_s = -1;
+  CHECK_THROWS_WITH(run_vine_loop(default_scene(), cfg), Catch::Contains("duration_s"));
+  cfg = VineLoopConfig{};
+  cfg.latency_s = -0.1;
+  CHECK_THROWS_WITH(run_vine_loop(default_scene(), cfg), Catch::Contains("latency_s"));
+  CHECK_THROWS_WITH(parse_v2_rate("fast"), Catch::Contains("paper or every-cycle"));
+  CHECK_THROWS_WITH(parse_vine_controller("x"), Catch::Contains("reach-only"));
+}
