@@ -1,3 +1,5 @@
+include(GNUInstallDirs)  # before CMAKE_INSTALL_INCLUDEDIR is used below (empty otherwise on a first configure)
+
 # The one library target. Sources are globbed so that each module adds its own .cpp without
 # touching this file; CONFIGURE_DEPENDS re-globs on every build.
 file(GLOB_RECURSE UNVEIL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp")
@@ -15,7 +17,6 @@ target_link_libraries(unveil
   PUBLIC Eigen3::Eigen unveil_pcl OpenMP::OpenMP_CXX
   PRIVATE opencv_core opencv_imgproc yaml-cpp nlohmann_json::nlohmann_json PkgConfig::FLANN)
 
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS unveil unveil_pcl EXPORT unveilTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -87,7 +87,11 @@ TEST_CASE("unveil velocity agrees with the independent oracle on random clouds a
     const json j = json::parse(r.out);
     const auto ref2 = oracle::v_c2(w.ooi, w.obs, p);
     const auto lib2 = unveil::unveil_velocity_brute(w.ooi, w.obs, p);
-    INFO(args); INFO("trial " << trial << " lib-vs-oracle " << (lib2.v_c2 - ref2.v).norm() / ref2.v.norm() << " pairs " << lib2.pairs << "/" << ref2.pairs << " cli-vs-lib " << (twist_of(j.at("v_c2")) - lib2.v_c2).norm() / ref2.v.norm());
+    const auto back = unveil::split_by_label(unveil::read_pcd(path).cloud);
+    const auto lib3 = unveil::unveil_velocity_brute(back.ooi, back.obstacles, p);
+    INFO("file vs written " << (lib3.v_c2 - lib2.v_c2).norm() / ref2.v.norm());
+    INFO(args);
+    INFO("trial " << trial << ": library vs oracle " << (lib2.v_c2 - ref2.v).norm() / ref2.v.norm() << " pairs " << lib2.pairs << "/" << ref2.pairs << ", tool vs library " << (twist_of(j.at("v_c2")) - lib2.v_c2).norm() / ref2.v.norm());
     const unveil::Twist ref1 = oracle::v_c1(p_r, p);
     CHECK(j.at("n").get<std::size_t>() == ref2.n);
     CHECK(j.at("m").get<std::size_t>() == ref2.m);
@@ -144,7 +148,7 @@ TEST_CASE("unveil velocity reports bad input on one stderr line, with nothing on
       {"velocity " + kCanned, "--roi"},
       {"velocity " + kCanned + " --roi 0,0,1 --d0 -1", "d_0"},
       {"velocity " + kCanned + " --roi 0,0,1 --dc 0", "d_c"},
-      {"velocity " + kCanned + " --roi 0,0,1 --k nan", "--k"},
+      {"velocity " + kCanned + " --roi 0,0,1 --k nan", "k = nan"},
       {"velocity " + kCanned + " --roi 0,0,1 --config '" + dir + "/bad.yaml'", "d_q"},
       {"velocity " + kCanned + " --roi 0,0,1 --config '" + dir + "/none.yaml'", "none.yaml"},
   };
