@@ -5,13 +5,15 @@
 
 namespace unveil {
 
-namespace {
-std::string bad(const char* field, double value, const char* must) {
+std::string invalid_field(const std::string& field, double value, const char* must) {
   std::ostringstream os;
   os.precision(17);
   os << field << " = " << value << ": must be " << must;
   return os.str();
 }
+
+namespace {
+std::string bad(const char* field, double value, const char* must) { return invalid_field(field, value, must); }
 }  // namespace
 
 std::string ControlParams::validate() const {

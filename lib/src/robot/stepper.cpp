@@ -1,3 +1,4 @@
+#include "unveil/control/params.hpp"
 #include "unveil/robot/stepper.hpp"
 
 #include <Eigen/SVD>
@@ -8,12 +9,8 @@
 namespace unveil {
 
 namespace {
-std::string bad(const std::string& field, double value, const char* must) {
-  std::ostringstream os;
-  os.precision(17);
-  os << field << " = " << value << ": must be " << must;
-  return os.str();
-}
+// One wording for every validate() of the project (see control/params.hpp).
+std::string bad(const std::string& field, double value, const char* must) { return invalid_field(field, value, must); }
 
 StepResult held(const JointVector& q, const char* reason) {
   StepResult r;

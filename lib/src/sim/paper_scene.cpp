@@ -1,3 +1,4 @@
+#include "unveil/control/params.hpp"
 #include "unveil/sim/paper_scene.hpp"
 
 #include <cmath>
@@ -15,12 +16,8 @@ double tan_half(double full_deg) {
   return std::tan(0.5 * full_deg * kPi / 180.0);
 }
 
-std::string bad(const char* field, double value, const char* must) {
-  std::ostringstream os;
-  os.precision(17);
-  os << field << " = " << value << ": must be " << must;
-  return os.str();
-}
+// One wording for every validate() of the project (see control/params.hpp).
+std::string bad(const std::string& field, double value, const char* must) { return invalid_field(field, value, must); }
 }  // namespace
 
 Pose PaperPreset::default_start_pose() {

@@ -1,3 +1,4 @@
+#include "unveil/control/params.hpp"
 #include "unveil/sim/paper_sim.hpp"
 
 #include <algorithm>
@@ -46,12 +47,8 @@ ControlParams paper_control_params() {
 }
 
 namespace {
-std::string bad(const char* field, double value, const char* must) {
-  std::ostringstream os;
-  os.precision(17);
-  os << field << " = " << value << ": must be " << must;
-  return os.str();
-}
+// One wording for every validate() of the project (see control/params.hpp).
+std::string bad(const std::string& field, double value, const char* must) { return invalid_field(field, value, must); }
 }  // namespace
 
 std::string SimParams::validate() const {

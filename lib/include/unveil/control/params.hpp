@@ -5,6 +5,10 @@
 
 namespace unveil {
 
+/// The message every validate() of the project gives for a bad field: "<field> = <value>: must be
+/// <must>", with the value printed to full precision.
+std::string invalid_field(const std::string& field, double value, const char* must);
+
 struct ControlParams {
   double d_c = 1e-3;        ///< obstacle point radius d_c [m], eq. (6): r_hat = |p_hat - p_o| - d_c
   double d_0 = 0.01;        ///< influence distance d_0 [m] of the barrier, eq. (6)-(8)
