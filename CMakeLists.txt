@@ -14,11 +14,6 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-# -O2, not CMake's -O3: GCC 12 (Debian 12) at -O3 miscompiles a float store followed by a
-# double read of the same PCL point field (it forwards the unrounded double), which
-# tests/test_cli_velocity.cpp caught as 1e-7 differences between written and read clouds.
-string(REPLACE "-O3" "-O2" CMAKE_CXX_FLAGS_RELEASE "${CMAKE_CXX_FLAGS_RELEASE}")
-
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(UnveilWarnings)
 include(UnveilDependencies)

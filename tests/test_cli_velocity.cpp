@@ -27,14 +27,18 @@ Written write_random_cloud(std::mt19937& rng, const std::string& path, unveil::P
   Written w;
   auto add = [&](const unveil::Points& pts, std::uint32_t label, unveil::Points& out) {
     for (const auto& p : pts) {
+      // Rounded to float through volatile: GCC 12 at -O2/-O3 otherwise forwards the unrounded
+      // double from `q.x = float(...)` to the read of q.x below (seen here), and `out` would not
+      // hold what the file holds.
+      volatile float fx = static_cast<float>(p.x()), fy = static_cast<float>(p.y()), fz = static_cast<float>(p.z());
       unveil::Point q;
-      q.x = static_cast<float>(p.x());
-      q.y = static_cast<float>(p.y());
-      q.z = static_cast<float>(p.z());
+      q.x = fx;
+      q.y = fy;
+      q.z = fz;
       q.r = 200; q.g = 10; q.b = 10; q.a = 255;
       q.label = label;
       c.push_back(q);
-      out.emplace_back(q.x, q.y, q.z);
+      out.emplace_back(double(fx), double(fy), double(fz));
     }
   };
   add(test::random_points(rng, n, V3(-0.05, -0.05, 0.9), V3(0.05, 0.05, 1.1)), 1, w.ooi);
