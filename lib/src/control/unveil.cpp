@@ -30,17 +30,20 @@ UnveilResult unveil_velocity_brute(const Points& ooi, const Points& obstacles, c
   return res;
 }
 
-ControlOutput control_law(const Eigen::Vector3d& p_r, const Points& ooi, const Points& obstacles,
-                          const ControlParams& params) {
+ControlOutput combine_control(const Eigen::Vector3d& p_r, const UnveilResult& v2, const ControlParams& params) {
   ControlOutput out;
   out.v_c1 = roi_velocity(p_r, params);
-  const UnveilResult r = unveil_velocity_brute(ooi, obstacles, params);
-  out.v_c2 = r.v_c2;
+  out.v_c2 = v2.v_c2;
   out.u_c = out.v_c1 + out.v_c2;  // eq. (1)
-  out.n = r.n;
-  out.m = r.m;
-  out.pairs = r.pairs;
+  out.n = v2.n;
+  out.m = v2.m;
+  out.pairs = v2.pairs;
   return out;
+}
+
+ControlOutput control_law(const Eigen::Vector3d& p_r, const Points& ooi, const Points& obstacles,
+                          const ControlParams& params) {
+  return combine_control(p_r, unveil_velocity_brute(ooi, obstacles, params), params);
 }
 
 }  // namespace unveil

@@ -500,15 +500,7 @@ UnveilResult unveil_velocity_pruned(const Points& ooi, const Points& obstacles, 
 
 ControlOutput control_law_pruned(const Eigen::Vector3d& p_r, const Points& ooi, const Points& obstacles,
                                  const ControlParams& params, PruneMethod method, int threads) {
-  ControlOutput out;
-  out.v_c1 = roi_velocity(p_r, params);
-  const UnveilResult r = unveil_velocity_pruned(ooi, obstacles, params, method, threads);
-  out.v_c2 = r.v_c2;
-  out.u_c = out.v_c1 + out.v_c2;  // eq. (1)
-  out.n = r.n;
-  out.m = r.m;
-  out.pairs = r.pairs;
-  return out;
+  return combine_control(p_r, unveil_velocity_pruned(ooi, obstacles, params, method, threads), params);
 }
 
 }  // namespace unveil

@@ -31,6 +31,10 @@ struct ControlOutput {
   std::size_t n = 0, m = 0, pairs = 0;
 };
 
+/// u_c = v_c1 + v_c2, eq. (1): v_c1 of eq. (3) for the ROI centre p_r (camera frame) plus an
+/// already computed v_c2, whose counts are copied. Every path to u_c (brute, pruned) ends here.
+ControlOutput combine_control(const Eigen::Vector3d& p_r, const UnveilResult& v2, const ControlParams& params);
+
 /// u_c = v_c1 + v_c2, eq. (1), for the ROI centre p_r and the classified points, all in the
 /// camera frame, with the brute-force v_c2.
 ControlOutput control_law(const Eigen::Vector3d& p_r, const Points& ooi, const Points& obstacles,
