@@ -35,6 +35,7 @@ struct Options {
   std::string render = "columns";
   std::string range = "0.5";
   std::string v2_max;
+  std::vector<std::string> outages;
   int threads = 0;
   bool no_figures = false, force = false, quiet = false;
   ControlOptions control;
@@ -135,6 +136,10 @@ int run(const Options& o) {
       cfg.v_c2_max_linear = v[0];
       cfg.v_c2_max_angular = v[1];
     }
+  }
+  for (const std::string& w : o.outages) {
+    const auto v = parse_number_list(w, 2, "--camera-outage");
+    cfg.camera_outages.emplace_back(v[0], v[1]);
   }
   if (!o.latency.empty()) cfg.latency_s = parse_number(o.latency, "--latency") / 1000.0;
   if (!o.noise.empty()) cfg.render.noise_c = parse_number(o.noise, "--noise");
@@ -260,6 +265,8 @@ const Registrar reg(
                      "(default 0.1,0.5)");
       sub.add_option("--ooi-range", o->range, "detection range of the stalk [m] (default 0.5, Section VI)");
       sub.add_option("--threads", o->threads, "pipeline threads (0: all)");
+      sub.add_option("--camera-outage", o->outages,
+                     "T0,T1 [s]: no frame arrives in [T0, T1) (a dropped camera stream; repeatable)");
       sub.add_flag("--no-figures", o->no_figures, "with --out: no PNG figures");
       sub.add_flag("--force", o->force, "with --out: write into a non-empty directory");
       sub.add_flag("--quiet", o->quiet, "no progress or table on stderr");

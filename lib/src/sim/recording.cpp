@@ -365,6 +365,7 @@ std::string summary_json(const RecordingSetup& setup, const VineSummary* s) {
     j["max_render_ms"] = s->max_render_ms;
     j["max_every_cycle_ms"] = s->max_every_cycle_ms;
     j["frames"] = s->frames;
+    j["frames_dropped"] = s->frames_dropped;
     j["cycles"] = s->cycles;
     j["wall_s"] = s->wall_s;
     j["max_joint_speed_ratio"] = s->max_joint_speed_ratio;

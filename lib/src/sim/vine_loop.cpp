@@ -247,6 +247,11 @@ std::string VineLoopConfig::validate() const {
     return os.str();
   }
   if (q0 && !q0->allFinite()) return "q0: not finite";
+  for (const auto& w : camera_outages)
+    if (!std::isfinite(w.first) || !std::isfinite(w.second) || w.first < 0.0 || w.second <= w.first) {
+      os << "camera_outages: [" << w.first << ", " << w.second << "): must be finite with 0 <= t0 < t1";
+      return os.str();
+    }
   std::string e = loop.validate();
   if (!e.empty()) return "loop." + e;
   e = render.validate();
@@ -331,7 +336,14 @@ VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, 
     const double t = static_cast<double>(i) * dt;
     const Eigen::Isometry3d T_base_cam = arm.fk_cam(loop.q());
     const Eigen::Isometry3d T_world_cam = config.T_world_base * T_base_cam;
-    const bool capture = t + 1e-9 >= next_capture;
+    const bool due = t + 1e-9 >= next_capture;
+    bool out_of_stream = false;
+    for (const auto& w : config.camera_outages) out_of_stream = out_of_stream || (t >= w.first && t < w.second);
+    if (due && out_of_stream) {  // the frame never arrives; the camera's clock goes on
+      ++sum.frames_dropped;
+      next_capture = (frame_index + sum.frames_dropped) * frame_period;
+    }
+    const bool capture = due && !out_of_stream;
     if (capture) {
       cam.params().time_s = t;  // the wind at the capture time
       cam.params().seed = config.render.seed + static_cast<std::uint64_t>(frame_index);
@@ -377,7 +389,7 @@ VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, 
         observer->on_frame(fr);
       }
       ++frame_index;
-      next_capture = frame_index * frame_period;
+      next_capture = (frame_index + sum.frames_dropped) * frame_period;
     }
     if (config.rate == V2Rate::every_cycle && config.controller == VineController::paper && have_latest) {
       // v_c2 recomputed this cycle: the latest frame's points moved into the current camera frame,

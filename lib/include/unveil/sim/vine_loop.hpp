@@ -132,6 +132,9 @@ struct VineLoopConfig {
   /// Ground truth (visible fraction) of the stalk at full resolution at the first detection and
   /// at the end (one extra render each); the per-frame truth is on the rendered pixels.
   bool full_truth = true;
+  /// Camera outages [t0, t1) [s]: frames due in them are never delivered (a dropped stream), so
+  /// the held v_c2 goes stale after the stepper's timeout and is picked up again by the next frame.
+  std::vector<std::pair<double, double>> camera_outages;
   std::string validate() const;
 };
 
@@ -187,6 +190,7 @@ struct VineSummary {
   double max_pipeline_ms = 0.0, median_pipeline_ms = 0.0, max_render_ms = 0.0;
   double max_every_cycle_ms = 0.0;  ///< every-cycle mode: worst per-cycle v_c2 time
   int frames = 0;
+  int frames_dropped = 0;  ///< frames due in a camera outage (not delivered)
   long cycles = 0;
   double wall_s = 0.0;
   double max_joint_speed_ratio = 0.0;  ///< max over cycles and joints of |qdot_i| / limit_i
