@@ -4,7 +4,9 @@
 // as one JSON line on stdout, in frame order. Frames are independent: --jobs processes them in
 // parallel, --shard I/K takes the I-th of K contiguous blocks (the shards' outputs concatenate to
 // the whole). A missing or corrupt frame is reported on stderr with its name and skipped; the exit
-// code is 1 when any frame failed.
+// code is 1 when any frame failed. A recording whose run was killed (summary.json "complete":
+// false, a CSV line cut short) is processed as far as it goes, with a note on stderr: every row
+// of frames.csv names a complete frame (sim/recording.hpp).
 #include <omp.h>
 
 #include <algorithm>
@@ -64,6 +66,10 @@ int run(const Options& o) {
     if (shard_i > shard_k) throw Error("--shard '" + o.shard + "': I must be between 1 and K");
   }
   const sim::Recording rec = sim::read_recording(o.dir);
+  if (!rec.complete || rec.torn_lines > 0)
+    std::cerr << "unveil replay: " << o.dir << ": the run did not finish (" << rec.frames.size()
+              << " frames recorded" << (rec.torn_lines > 0 ? ", a cut-short last line dropped" : "")
+              << "); processing what is there" << std::endl;
   std::vector<const sim::FrameRow*> frames;
   for (const auto& f : rec.frames)
     if (!f.file.empty()) frames.push_back(&f);

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstring>
+#include <fcntl.h>
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -199,56 +202,72 @@ std::optional<Eigen::Isometry3d> pose_at(const std::vector<JointRow>& rows, doub
 
 // ---- CSV ----
 
+std::string frames_csv_header() { return kFramesHeader; }
+std::string joints_csv_header() { return kJointsHeader; }
+std::string twists_csv_header() { return kTwistsHeader; }
+
+std::string frames_csv_row(const FrameRow& r) {
+  std::string s;
+  put(s, static_cast<long>(r.index));
+  s += ',';
+  s += r.file;
+  put(s, r.t_capture);
+  put(s, r.t_arrival);
+  put(s, r.ms);
+  put(s, r.n);
+  put(s, r.m);
+  put(s, r.pairs);
+  put(s, r.r_hat_clamped);
+  put(s, r.lever_clamped);
+  put<6>(s, r.v_c2);
+  put<3>(s, r.p_world_cam);
+  put(s, r.q_world_cam);
+  put(s, r.stalk_pixels_visible);
+  put(s, r.stalk_pixels_unoccluded);
+  put(s, r.visible_fraction);
+  put(s, r.render_ms);
+  s += '\n';
+  return s;
+}
+
+std::string joints_csv_row(const JointRow& r) {
+  std::string s;
+  put(s, r.t);
+  put<6>(s, r.q);
+  put<3>(s, r.p_world_cam);
+  put(s, r.q_world_cam);
+  put(s, r.distance_m);
+  put(s, r.theta_rad);
+  s += '\n';
+  return s;
+}
+
+std::string twists_csv_row(const TwistRow& r) {
+  std::string s;
+  put(s, r.t);
+  put<6>(s, r.v_c1);
+  put<6>(s, r.v_c2);
+  put<6>(s, r.u_c);
+  put<6>(s, r.u_c_filtered);
+  s += '\n';
+  return s;
+}
+
 std::string frames_csv(const std::vector<FrameRow>& rows) {
   std::string s = kFramesHeader + "\n";
-  for (const FrameRow& r : rows) {
-    put(s, static_cast<long>(r.index));
-    s += ',';
-    s += r.file;
-    put(s, r.t_capture);
-    put(s, r.t_arrival);
-    put(s, r.ms);
-    put(s, r.n);
-    put(s, r.m);
-    put(s, r.pairs);
-    put(s, r.r_hat_clamped);
-    put(s, r.lever_clamped);
-    put<6>(s, r.v_c2);
-    put<3>(s, r.p_world_cam);
-    put(s, r.q_world_cam);
-    put(s, r.stalk_pixels_visible);
-    put(s, r.stalk_pixels_unoccluded);
-    put(s, r.visible_fraction);
-    put(s, r.render_ms);
-    s += '\n';
-  }
+  for (const FrameRow& r : rows) s += frames_csv_row(r);
   return s;
 }
 
 std::string joints_csv(const std::vector<JointRow>& rows) {
   std::string s = kJointsHeader + "\n";
-  for (const JointRow& r : rows) {
-    put(s, r.t);
-    put<6>(s, r.q);
-    put<3>(s, r.p_world_cam);
-    put(s, r.q_world_cam);
-    put(s, r.distance_m);
-    put(s, r.theta_rad);
-    s += '\n';
-  }
+  for (const JointRow& r : rows) s += joints_csv_row(r);
   return s;
 }
 
 std::string twists_csv(const std::vector<TwistRow>& rows) {
   std::string s = kTwistsHeader + "\n";
-  for (const TwistRow& r : rows) {
-    put(s, r.t);
-    put<6>(s, r.v_c1);
-    put<6>(s, r.v_c2);
-    put<6>(s, r.u_c);
-    put<6>(s, r.u_c_filtered);
-    s += '\n';
-  }
+  for (const TwistRow& r : rows) s += twists_csv_row(r);
   return s;
 }
 
@@ -432,6 +451,38 @@ std::string RecordingOptions::validate() const {
   return {};
 }
 
+AppendFile::AppendFile(const std::string& path) : path_(path) {
+  fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+  if (fd_ < 0) throw Error(path + ": cannot open for appending (" + std::strerror(errno) + ")");
+}
+AppendFile::AppendFile(AppendFile&& o) noexcept : fd_(o.fd_), path_(std::move(o.path_)) { o.fd_ = -1; }
+AppendFile& AppendFile::operator=(AppendFile&& o) noexcept {
+  if (this != &o) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = o.fd_;
+    path_ = std::move(o.path_);
+    o.fd_ = -1;
+  }
+  return *this;
+}
+AppendFile::~AppendFile() {
+  if (fd_ >= 0) ::close(fd_);
+}
+void AppendFile::append(const std::string& bytes) {
+  if (fd_ < 0) throw Error(path_ + ": not open");
+  const char* p = bytes.data();
+  std::size_t left = bytes.size();
+  while (left > 0) {
+    const ssize_t w = ::write(fd_, p, left);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      throw Error(path_ + ": write failed (" + std::strerror(errno) + ")");
+    }
+    p += w;
+    left -= static_cast<std::size_t>(w);
+  }
+}
+
 RecordingWriter::RecordingWriter(std::string dir, const RecordingSetup& setup, RecordingOptions options)
     : dir_(std::move(dir)), setup_(setup), options_(options) {
   const std::string e = options_.validate();
@@ -441,7 +492,30 @@ RecordingWriter::RecordingWriter(std::string dir, const RecordingSetup& setup, R
   std::error_code ec;
   fs::create_directories(fs::path(dir_) / "frames", ec);
   if (ec) throw Error(dir_ + ": cannot create the directory: " + ec.message());
-  write_file_atomic((fs::path(dir_) / "summary.json").string(), summary_json(setup_, nullptr));
+  const fs::path d(dir_);
+  write_file_atomic((d / "summary.json").string(), summary_json(setup_, nullptr));
+  // Headers first, atomically (a kill never leaves a CSV without its header), then append rows.
+  write_file_atomic((d / "frames.csv").string(), kFramesHeader + "\n");
+  write_file_atomic((d / "joints.csv").string(), kJointsHeader + "\n");
+  write_file_atomic((d / "twists.csv").string(), kTwistsHeader + "\n");
+  frames_csv_ = AppendFile((d / "frames.csv").string());
+  joints_csv_ = AppendFile((d / "joints.csv").string());
+  twists_csv_ = AppendFile((d / "twists.csv").string());
+}
+
+RecordingWriter::~RecordingWriter() {
+  try {
+    flush_cycles();
+  } catch (const std::exception&) {
+    // a destructor must not throw; the rows already appended stay
+  }
+}
+
+void RecordingWriter::flush_cycles() {
+  if (!joints_buf_.empty()) joints_csv_.append(joints_buf_);
+  if (!twists_buf_.empty()) twists_csv_.append(twists_buf_);
+  joints_buf_.clear();
+  twists_buf_.clear();
 }
 
 void RecordingWriter::on_cycle(const CycleRecord& c) {
@@ -453,19 +527,19 @@ void RecordingWriter::on_cycle(const CycleRecord& c) {
     j.q_world_cam = Eigen::Quaterniond(c.T_world_cam.rotation());
     j.distance_m = c.distance_m;
     j.theta_rad = c.theta_rad;
-    joints_.push_back(j);
+    joints_buf_ += joints_csv_row(j);
     TwistRow w;
     w.t = c.t;
     w.v_c1 = c.v_c1;
     w.v_c2 = c.v_c2;
     w.u_c = c.u_c;
     w.u_c_filtered = c.u_c_filtered;
-    twists_.push_back(w);
+    twists_buf_ += twists_csv_row(w);
   }
   ++cycle_;
-  if (c.t - last_checkpoint_t_ >= options_.checkpoint_s) {
-    last_checkpoint_t_ = c.t;
-    checkpoint();
+  if (c.t - last_flush_t_ >= options_.checkpoint_s || joints_buf_.size() > (1u << 20)) {
+    last_flush_t_ = c.t;
+    flush_cycles();
   }
 }
 
@@ -489,28 +563,37 @@ void RecordingWriter::on_frame(const FrameRecord& f) {
   r.stalk_pixels_unoccluded = f.truth.stalk_pixels_unoccluded;
   r.visible_fraction = f.truth.visible_fraction;
   r.render_ms = f.render_ms;
-  if (f.frame && f.index % options_.frame_every == 0) {
+  const bool with_pcd = f.frame && f.index % options_.frame_every == 0;
+  if (with_pcd) {
     r.file = frame_file_name(f.index);
     write_pcd((fs::path(dir_) / r.file).string(), *f.frame, true, true, PcdFormat::binary_compressed);
-    ++frames_written_;
   }
-  frames_.push_back(r);
-  // The frame is complete on disk before its row appears.
-  write_file_atomic((fs::path(dir_) / "frames.csv").string(), frames_csv(frames_));
-}
-
-void RecordingWriter::checkpoint() {
-  write_file_atomic((fs::path(dir_) / "joints.csv").string(), joints_csv(joints_));
-  write_file_atomic((fs::path(dir_) / "twists.csv").string(), twists_csv(twists_));
+  // The cycles so far, then the frame's row: the row appears only once its PCD is complete on disk.
+  flush_cycles();
+  frames_csv_.append(frames_csv_row(r));
+  ++frames_recorded_;
+  if (with_pcd) ++frames_written_;
 }
 
 void RecordingWriter::finish(const VineSummary& summary) {
-  write_file_atomic((fs::path(dir_) / "frames.csv").string(), frames_csv(frames_));
-  checkpoint();
+  flush_cycles();
   write_file_atomic((fs::path(dir_) / "summary.json").string(), summary_json(setup_, &summary));
 }
 
 // ---- reader ----
+
+namespace {
+/// The text up to and including its last '\n': a line without one was cut short by a kill.
+std::string complete_lines(std::string text, int& torn) {
+  const auto last = text.find_last_of('\n');
+  const std::size_t keep = last == std::string::npos ? 0 : last + 1;
+  if (keep < text.size()) {
+    ++torn;
+    text.resize(keep);
+  }
+  return text;
+}
+}  // namespace
 
 Recording read_recording(const std::string& dir) {
   Recording rec;
@@ -520,10 +603,10 @@ Recording read_recording(const std::string& dir) {
   rec.summary_json = read_file_bytes(sj);
   rec.setup = parse_setup_json(rec.summary_json, sj, &rec.complete);
   const std::string fc = (d / "frames.csv").string();
-  rec.frames = parse_frames_csv(read_file_bytes(fc), fc);
+  rec.frames = parse_frames_csv(complete_lines(read_file_bytes(fc), rec.torn_lines), fc);
   const fs::path jc = d / "joints.csv", tc = d / "twists.csv";
-  if (fs::exists(jc)) rec.joints = parse_joints_csv(read_file_bytes(jc.string()), jc.string());
-  if (fs::exists(tc)) rec.twists = parse_twists_csv(read_file_bytes(tc.string()), tc.string());
+  if (fs::exists(jc)) rec.joints = parse_joints_csv(complete_lines(read_file_bytes(jc.string()), rec.torn_lines), jc.string());
+  if (fs::exists(tc)) rec.twists = parse_twists_csv(complete_lines(read_file_bytes(tc.string()), rec.torn_lines), tc.string());
   return rec;
 }
 

@@ -17,10 +17,19 @@
 //
 // Times are seconds from the start; a row's pose is the one its cycle computed v_c1 at. Twists are
 // camera body twists [v; w]. Numbers are written with 17 significant digits (read back exactly).
-// Every file is written to a temporary name and renamed into place. A run that is killed leaves
-// complete files only: each frame PCD before its row in frames.csv (rewritten after every frame),
-// joints.csv and twists.csv rewritten every second of simulated time, summary.json at the start
-// ("complete": false, with the set-up) and at the end.
+//
+// Surviving a kill (SIGKILL, power cut of the process, crash) at any instant:
+// - each frame PCD is written to a temporary name and renamed into place, *then* its row is
+//   appended to frames.csv: a row in frames.csv always names a complete PCD;
+// - the CSV headers are written (atomically) when the writer starts; rows are appended as the run
+//   goes (one write(2) per batch, no stdio buffering left behind): joints.csv and twists.csv rows
+//   are handed to the kernel before every frame row and at least every checkpoint_s of simulated
+//   time, so a killed run loses at most the last moments of joints/twists, never a reported frame;
+// - a kill can cut the last appended line short: a line counts only once its '\n' is there, and
+//   read_recording() drops an unterminated tail (Recording::torn_lines says how many files had one);
+// - summary.json is written at the start ("complete": false, with the set-up) and replaced at the
+//   end ("complete": true, the figures); `unveil replay` works from either.
+// Nothing is kept in memory per row: a recording of any length costs the same memory.
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -82,34 +91,56 @@ struct RecordingSetup {
 struct RecordingOptions {
   int frame_every = 1;        ///< write every N-th frame's PCD
   int joints_every = 1;       ///< joints.csv / twists.csv every N robot cycles (capture cycles always)
-  double checkpoint_s = 1.0;  ///< rewrite the CSVs every this much simulated time
+  double checkpoint_s = 1.0;  ///< append the buffered joints/twists rows at least this often (simulated s)
   std::string validate() const;
 };
 
+/// A file opened for appending whole lines with write(2): what append() returns from is in the
+/// kernel's hands (it survives the process being killed). Throws Error on failure.
+class AppendFile {
+ public:
+  AppendFile() = default;
+  explicit AppendFile(const std::string& path);
+  AppendFile(AppendFile&& o) noexcept;
+  AppendFile& operator=(AppendFile&& o) noexcept;
+  AppendFile(const AppendFile&) = delete;
+  AppendFile& operator=(const AppendFile&) = delete;
+  ~AppendFile();
+  void append(const std::string& bytes);
+  bool is_open() const { return fd_ >= 0; }
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+};
+
 /// Writes a recording while the loop runs (it is the loop's observer). Progress on stderr is the
-/// caller's business: frames_written() says how many frames are complete on disk.
+/// caller's business: frames_written() says how many frames are complete on disk (PCD and row).
 class RecordingWriter : public VineLoopObserver {
  public:
-  /// Creates DIR and DIR/frames; writes summary.json with the set-up and "complete": false.
+  /// Creates DIR and DIR/frames; writes summary.json with the set-up and "complete": false, and
+  /// the three CSVs with their header line (replacing any older ones).
   RecordingWriter(std::string dir, const RecordingSetup& setup, RecordingOptions options = {});
+  /// Appends what is buffered (a run that ends by an exception keeps its rows).
+  ~RecordingWriter() override;
   void on_cycle(const CycleRecord& c) override;
   void on_frame(const FrameRecord& f) override;
-  /// Writes the CSVs and summary.json (complete: true) with the figures of merit.
+  /// Appends the rest of the rows and writes summary.json (complete: true) with the figures of merit.
   void finish(const VineSummary& summary);
   int frames_written() const { return frames_written_; }
+  int frames_recorded() const { return frames_recorded_; }  ///< rows in frames.csv
   const std::string& dir() const { return dir_; }
 
  private:
-  void checkpoint();
+  void flush_cycles();
   std::string dir_;
   RecordingSetup setup_;
   RecordingOptions options_;
-  std::vector<FrameRow> frames_;
-  std::vector<JointRow> joints_;
-  std::vector<TwistRow> twists_;
+  AppendFile frames_csv_, joints_csv_, twists_csv_;
+  std::string joints_buf_, twists_buf_;  ///< rows not yet appended
   long cycle_ = 0;
-  double last_checkpoint_t_ = 0.0;
-  int frames_written_ = 0;
+  double last_flush_t_ = 0.0;
+  int frames_written_ = 0, frames_recorded_ = 0;
 };
 
 struct Recording {
@@ -118,12 +149,20 @@ struct Recording {
   std::vector<TwistRow> twists;
   RecordingSetup setup;
   bool complete = false;       ///< summary.json says the run finished
+  int torn_lines = 0;          ///< CSVs whose last line was cut short (a killed run); dropped
   std::string summary_json;    ///< summary.json as text
 };
 
 /// "frames/NNNNNN.pcd".
 std::string frame_file_name(int index);
 
+/// The CSV header lines (no '\n') and rows ('\n'-terminated).
+std::string frames_csv_header();
+std::string joints_csv_header();
+std::string twists_csv_header();
+std::string frames_csv_row(const FrameRow& r);
+std::string joints_csv_row(const JointRow& r);
+std::string twists_csv_row(const TwistRow& r);
 /// The CSV texts (header line + rows) and their parsers; parse errors throw Error naming
 /// `name`, the line and the column.
 std::string frames_csv(const std::vector<FrameRow>& rows);
@@ -138,7 +177,8 @@ std::string summary_json(const RecordingSetup& setup, const VineSummary* summary
 RecordingSetup parse_setup_json(const std::string& text, const std::string& name, bool* complete = nullptr);
 
 /// Reads DIR: summary.json (required, for the set-up), frames.csv (required), joints.csv and
-/// twists.csv (if present). Throws Error naming the file.
+/// twists.csv (if present). An unterminated last line of a CSV (a run killed mid-append) is
+/// dropped and counted in torn_lines. Throws Error naming the file.
 Recording read_recording(const std::string& dir);
 
 /// The camera pose of the joints row at time t (within 1e-9 s), if there is one.
