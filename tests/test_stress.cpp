@@ -1,0 +1,146 @@
+// The twist bounds of control/bounds.hpp: derived from eq. (7)-(11) with the clamps, checked
+// against the law on cases where they are attained (so they are not vacuous), and `unveil stress`
+// on a shorter run (20k random degenerate clouds, every pruning method, and the stepper at and
+// around the UR5e's singularities): every twist finite and within the bound.
+#include <catch2/catch.hpp>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "support.hpp"
+#include "unveil/control/barrier.hpp"
+#include "unveil/control/bounds.hpp"
+#include "unveil/control/unveil.hpp"
+#include "unveil/perception/prune.hpp"
+
+using namespace unveil;
+
+namespace {
+
+/// n coincident OOI points at p and m coincident obstacles just in front of p (lever < lever_min),
+/// within d_c of the ray (r_hat < r_hat_min): every pair is at both clamps and all w_ij align, so
+/// |v_c2 angular| = k n m U / lever_min and |v_c2 linear| = k n m |p| U / lever_min exactly.
+void clamped_cloud(const ControlParams& p, const Eigen::Vector3d& p_i, std::size_t n, std::size_t m, Points& ooi,
+                   Points& obs) {
+  const Eigen::Vector3d d = p_i.normalized();
+  const Eigen::Vector3d side = d.unitOrthogonal();
+  ooi.assign(n, p_i);
+  obs.assign(m, p_i - 0.5 * std::min(p.lever_min, p_i.norm()) * d + 0.5 * p.d_c * side);
+}
+
+}  // namespace
+
+TEST_CASE("bounds: U is |u| at r_hat_min and bounds |u| over the whole influence range", "[stress][bounds]") {
+  ControlParams p;
+  const double U = pair_speed_bound(p);
+  CHECK(U == Approx(repulsive_speed(p.r_hat_min, p.d_0)).epsilon(1e-9));
+  // |u|(r) decreases on [r_hat_min, d_0): sample it densely, including just above the clamp.
+  for (int k = 0; k <= 10000; ++k) {
+    const double r = p.r_hat_min + (p.d_0 - p.r_hat_min) * k / 10000.0;
+    CHECK(repulsive_speed(r, p.d_0) <= U * (1 + 1e-12));
+  }
+  CHECK(pair_rotation_bound(p) == Approx(U / p.lever_min));
+  // ~ ln(d_0 / (2 r_hat_min)) / r_hat_min for r_hat_min << d_0 (the README's estimate).
+  p.r_hat_min = 1e-8;
+  CHECK(pair_speed_bound(p) == Approx(std::log(p.d_0 / (2 * p.r_hat_min)) / p.r_hat_min).epsilon(1e-3));
+  // Invalid parameters have no bound.
+  p.r_hat_min = p.d_0;
+  CHECK(std::isnan(pair_speed_bound(p)));
+}
+
+TEST_CASE("bounds: attained by pairs at both clamps, so the bound is tight", "[stress][bounds]") {
+  ControlParams p;
+  for (std::size_t n : {1u, 3u, 7u}) {
+    for (std::size_t m : {1u, 5u, 40u}) {
+      const Eigen::Vector3d p_i(0.1, -0.05, 0.8);
+      Points ooi, obs;
+      clamped_cloud(p, p_i, n, m, ooi, obs);
+      const CloudExtent e = cloud_extent(ooi, obs);
+      REQUIRE(e.n == n);
+      REQUIRE(e.m == m);
+      const TwistBound b = twist_bound(p, e.n, e.m, e.max_ooi_range_m, 0.0);
+      for (PruneMethod method : all_prune_methods()) {
+        const UnveilResult v = unveil_velocity_pruned(ooi, obs, p, method, 1);
+        REQUIRE(v.pairs == n * m);
+        REQUIRE(v.r_hat_clamped == n * m);
+        REQUIRE(v.lever_clamped == n * m);
+        const double ang = v.v_c2.tail<3>().norm() / b.v_c2_angular;
+        const double lin = v.v_c2.head<3>().norm() / b.v_c2_linear;
+        CHECK(ang <= b.slack);
+        CHECK(lin <= b.slack);
+        CHECK(ang > 1 - 1e-9);  // attained
+        CHECK(lin > 1 - 1e-9);
+      }
+    }
+  }
+}
+
+TEST_CASE("bounds: the linear part grows with |p_i| as the bound says, the angular part does not", "[stress][bounds]") {
+  ControlParams p;
+  for (double range : {1e-6, 1.0, 1e3, 1e6}) {
+    Points ooi, obs;
+    clamped_cloud(p, Eigen::Vector3d(0.3, 0.2, 1.0).normalized() * range, 2, 3, ooi, obs);
+    const UnveilResult v = unveil_velocity_brute(ooi, obs, p);
+    const CloudExtent e = cloud_extent(ooi, obs);
+    const TwistBound b = twist_bound(p, e.n, e.m, e.max_ooi_range_m, 0.0);
+    CHECK(e.max_ooi_range_m == Approx(range));
+    CHECK(v.v_c2.allFinite());
+    CHECK(v.v_c2.tail<3>().norm() == Approx(b.v_c2_angular).epsilon(1e-9));  // no |p_i| in it
+    CHECK(v.v_c2.tail<3>().norm() == Approx(p.k * 6 * pair_rotation_bound(p)).epsilon(1e-9));
+    CHECK(v.v_c2.head<3>().norm() == Approx(b.v_c2_linear).epsilon(1e-9));   // k P R W
+    CHECK(v.v_c2.head<3>().norm() <= b.v_c2_linear * b.slack);
+  }
+}
+
+TEST_CASE("bounds: v_c1 and u_c parts, and pairs outside the clamps stay well below", "[stress][bounds]") {
+  ControlParams p;
+  // v_c1 linear is exactly k_p (|p_r|^2 - r^2) |p_r| outside the ROI; angular is at most k_o pi.
+  const Eigen::Vector3d p_r(0.0, 0.0, -2.0);  // behind the camera: theta = pi
+  const ControlOutput out = control_law(p_r, {}, {}, p);
+  const TwistBound b = twist_bound(p, 0, 0, 0.0, p_r.norm());
+  CHECK(out.v_c1.head<3>().norm() == Approx(b.v_c1_linear).epsilon(1e-12));
+  CHECK(out.v_c1.tail<3>().norm() == Approx(b.v_c1_angular).epsilon(1e-12));
+  CHECK(b.v_c2_angular == 0.0);
+  CHECK(b.v_c2_linear == 0.0);
+  // An obstacle at r_hat = d_0 / 2 and a long lever arm contributes a small fraction of W.
+  const Eigen::Vector3d p_i(0, 0, 1), p_o(p.d_c + 0.5 * p.d_0, 0, 0.5);
+  const PairTerms t = pair_terms(p_i, p_o, p);
+  REQUIRE(t.contributes);
+  CHECK(t.w.norm() < 1e-3 * pair_rotation_bound(p));
+}
+
+TEST_CASE("stress: 20k random degenerate clouds and 20k stepper steps stay finite and bounded", "[stress][cli]") {
+  const auto r = test::run_unveil("stress --clouds 20000 --steps 20000 --seed 7 --json");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  CHECK(j["ok"].get<bool>());
+  CHECK(j["clouds"].get<long>() == 20000);
+  CHECK(j["evaluations"].get<long>() >= 3 * 20000);  // brute, frustum and (mostly) kdtree
+  CHECK(j["non_finite"].get<long>() == 0);
+  CHECK(j["bound_violations"].get<long>() == 0);
+  CHECK(j["pair_count_mismatches"].get<long>() == 0);
+  // The degenerate kinds were all generated.
+  CHECK(j["scales"]["tiny_1e-9"].get<long>() > 1000);
+  CHECK(j["scales"]["huge_1e6"].get<long>() > 1000);
+  CHECK(j["invalid_points"].get<long>() > 1000);
+  CHECK(j["clouds_with_an_empty_set"].get<long>() > 1000);
+  // The worst ratio is close to 1: the random clouds reach the bound too (coincident clamped pairs).
+  const auto& m = j["max_ratio"];
+  for (const char* k : {"v_c2_angular", "v_c2_linear", "u_c_angular", "u_c_linear"}) {
+    INFO(k);
+    CHECK(m[k].get<double>() <= 1.0 + 1e-9);
+  }
+  CHECK(m["v_c2_angular_pairs"].get<double>() > 0.5);
+  const auto& s = j["stepper"];
+  CHECK(s["steps"].get<long>() == 20000);
+  CHECK(s["non_finite"].get<long>() == 0);
+  CHECK(s["speed_violations"].get<long>() == 0);
+  CHECK(s["position_violations"].get<long>() == 0);
+  CHECK(s["gain_violations"].get<long>() == 0);
+  CHECK(s["max_speed_ratio"].get<double>() <= 1.0 + 1e-12);
+  CHECK(s["max_speed_ratio"].get<double>() > 0.999);  // the huge twists are scaled to the limit
+  CHECK(s["max_sigma_min_exact_singular"].get<double>() < 1e-9);  // the configurations are singular
+  CHECK(s["near_singularity"].get<long>() > 10000);
+}
