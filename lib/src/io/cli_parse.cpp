@@ -24,7 +24,7 @@ bool parse_one(const std::string& tok, double& out) {
 
 double parse_number(const std::string& text, const std::string& what) {
   double v = 0.0;
-  if (!parse_one(text, v)) throw Error(what + ": '" + text + "' is not a finite number");
+  if (!parse_one(text, v)) throw Error(what + ": '" + quote_for_message(text) + "' is not a finite number");
   return v;
 }
 
@@ -36,14 +36,14 @@ std::vector<double> parse_number_list(const std::string& text, std::size_t count
     const std::string tok = text.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
     double v = 0.0;
     if (!parse_one(tok, v))
-      throw Error(what + ": '" + text + "' is not a list of " + std::to_string(count) + " comma-separated finite numbers");
+      throw Error(what + ": '" + quote_for_message(text) + "' is not a list of " + std::to_string(count) + " comma-separated finite numbers");
     out.push_back(v);
     if (out.size() > count) break;
     if (comma == std::string::npos) break;
     start = comma + 1;
   }
   if (out.size() != count)
-    throw Error(what + ": '" + text + "' has " + (out.size() > count ? "more" : std::to_string(out.size())) +
+    throw Error(what + ": '" + quote_for_message(text) + "' has " + (out.size() > count ? "more" : std::to_string(out.size())) +
                 " values, expected " + std::to_string(count));
   return out;
 }

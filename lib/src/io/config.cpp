@@ -17,7 +17,7 @@ double as_number(const YAML::Node& node, const std::string& name, const std::str
     if (!std::isfinite(v)) throw Error(name + ": " + key + " must be finite");
     return v;
   } catch (const YAML::Exception&) {
-    throw Error(name + ": " + key + " = '" + node.Scalar() + "' is not a number");
+    throw Error(name + ": " + key + " = '" + quote_for_message(node.Scalar()) + "' is not a number");
   }
 }
 }  // namespace
@@ -51,7 +51,7 @@ void apply_control_yaml_text(const std::string& text, const std::string& name, C
                              as_number(v[2], name, "roi[2]"));
       known = true;
     }
-    if (!known) throw Error(name + ": unknown key '" + key + "'");
+    if (!known) throw Error(name + ": unknown key '" + quote_for_message(key) + "'");
   }
 }
 

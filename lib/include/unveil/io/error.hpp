@@ -11,4 +11,9 @@ class Error : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// User text (an argument, a YAML key or value) made safe to quote inside a one-line message:
+/// control characters become \n, \t, \r or \xNN, and text longer than 80 characters is cut there
+/// with "...". Printable text comes back unchanged.
+std::string quote_for_message(const std::string& text);
+
 }  // namespace unveil

@@ -1,0 +1,2 @@
+stalk: {p0: [0, 0, 1.288], p1: [0.003, 0, 1.2281], radius: 0.004}
+cluster: {top: [0, 0, 1.2], berries: 1e12, seed: -4}

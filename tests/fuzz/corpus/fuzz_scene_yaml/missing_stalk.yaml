@@ -1,0 +1,1 @@
+roi_radius: 0.4
