@@ -2,7 +2,9 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "unveil/io/error.hpp"
 #include "unveil/io/pcd.hpp"
@@ -26,9 +28,15 @@ void apply_control_yaml_text(const std::string& text, const std::string& name, C
                              std::optional<Eigen::Vector3d>* roi) {
   YAML::Node root;
   try {
-    root = YAML::Load(text);
+    // LoadAll: a second document ("---") would otherwise be ignored without a word.
+    const std::vector<YAML::Node> docs = YAML::LoadAll(text);
+    if (docs.size() > 1) throw Error(name + ": more than one YAML document");
+    if (!docs.empty()) root = docs.front();
   } catch (const YAML::Exception& e) {
-    throw Error(name + ": malformed YAML: " + e.msg);
+    // yaml-cpp's message can quote the offending byte (a NUL, a newline): keep the error one line.
+    std::string where;
+    if (!e.mark.is_null()) where = " at line " + std::to_string(e.mark.line + 1) + ", column " + std::to_string(e.mark.column + 1);
+    throw Error(name + ": malformed YAML" + where + ": " + quote_for_message(e.msg));
   }
   if (root.IsNull()) return;  // an empty file sets nothing
   if (!root.IsMap()) throw Error(name + ": expected a mapping of parameter names to values");
@@ -37,9 +45,14 @@ void apply_control_yaml_text(const std::string& text, const std::string& name, C
                           {"k", &params.k},               {"k_p", &params.k_p},
                           {"k_o", &params.k_o},           {"roi_radius", &params.roi_radius},
                           {"r_hat_min", &params.r_hat_min}, {"lever_min", &params.lever_min}};
+  std::vector<std::string> seen;
   for (const auto& kv : root) {
     std::string key;
     try { key = kv.first.as<std::string>(); } catch (const YAML::Exception&) { throw Error(name + ": a key is not a string"); }
+    // yaml-cpp keeps both of "k: 1" and "k: 2"; which one wins would be an accident of the order.
+    if (std::find(seen.begin(), seen.end(), key) != seen.end())
+      throw Error(name + ": key '" + quote_for_message(key) + "' is given twice");
+    seen.push_back(key);
     bool known = false;
     for (const Field& f : fields) {
       if (key == f.key) { *f.dst = as_number(kv.second, name, key); known = true; }

@@ -6,7 +6,10 @@
 #include <pcl/io/pcd_io.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iostream>
@@ -74,13 +77,13 @@ Header check_header(const std::string& bytes, const std::string& name) {
       auto& dst = key == "SIZE" ? h.sizes : h.counts;
       for (const auto& t : rest) {
         std::uint64_t v = 0;
-        if (!parse_uint(t, v) || v == 0 || v > 1024) fail(key + " has a bad value '" + t + "'");
+        if (!parse_uint(t, v) || v == 0 || v > 1024) fail(key + " has a bad value '" + quote_for_message(t) + "'");
         dst.push_back(v);
       }
       if (key == "SIZE") have_size = true;
     } else if (key == "TYPE") {
       for (const auto& t : rest) {
-        if (t.size() != 1 || (t[0] != 'F' && t[0] != 'I' && t[0] != 'U')) fail("TYPE has a bad value '" + t + "'");
+        if (t.size() != 1 || (t[0] != 'F' && t[0] != 'I' && t[0] != 'U')) fail("TYPE has a bad value '" + quote_for_message(t) + "'");
         h.types.push_back(t[0]);
       }
       have_type = true;
@@ -96,12 +99,12 @@ Header check_header(const std::string& bytes, const std::string& name) {
       h.data_offset = std::min(pos, bytes.size());
       break;
     } else {
-      fail("unknown header line '" + key + "'");
+      fail("unknown header line '" + quote_for_message(key) + "'");
     }
   }
   if (h.data.empty()) fail("no DATA line");
   if (h.data != "ascii" && h.data != "binary" && h.data != "binary_compressed")
-    fail("DATA '" + h.data + "' is not ascii, binary or binary_compressed");
+    fail("DATA '" + quote_for_message(h.data) + "' is not ascii, binary or binary_compressed");
   if (!have_fields || h.fields.empty()) fail("no FIELDS line");
   if (h.fields.size() > 1024) fail("more than 1024 FIELDS");
   if (!have_size || !have_type) fail("no SIZE or TYPE line");
@@ -113,7 +116,7 @@ Header check_header(const std::string& bytes, const std::string& name) {
   for (std::size_t i = 0; i < nf; ++i) {
     const auto s = h.sizes[i];
     const bool ok = (h.types[i] == 'F' && (s == 4 || s == 8)) || (h.types[i] != 'F' && (s == 1 || s == 2 || s == 4 || s == 8));
-    if (!ok) fail("field '" + h.fields[i] + "' has an unsupported TYPE/SIZE pair");
+    if (!ok) fail("field '" + quote_for_message(h.fields[i]) + "' has an unsupported TYPE/SIZE pair");
   }
   if (h.height == 0 && h.width != 0) fail("HEIGHT is 0");
   if (h.width > 100000000 || h.height > 100000000 || h.width * h.height > 200000000ULL)
@@ -148,6 +151,80 @@ Header check_header(const std::string& bytes, const std::string& name) {
     if (static_cast<std::uint64_t>(sizes[1]) > 200ULL * sizes[0] + 1024) fail("corrupt binary_compressed sizes");
   }
   return h;
+}
+
+// PCL's ascii reader takes what it can from each token ("abc" reads as 0, "1,5" as 1, "-1" in a
+// U field wraps, a line with too many values loses the extras, lines after POINTS are ignored),
+// so a garbled ascii body would load as a different cloud without a word. Every value is checked
+// here against its field's TYPE and SIZE, and the number of points and values against the header.
+bool ascii_value_ok(const std::string& tok, char type, std::uint64_t size) {
+  if (tok.empty()) return false;
+  if (type == 'F') {
+    for (char c : tok)
+      if (c == 'x' || c == 'X' || c == ',') return false;  // hex floats, decimal commas
+    const char* b = tok.c_str();
+    char* end = nullptr;
+    errno = 0;
+    const double v = std::strtod(b, &end);
+    if (end != b + tok.size()) return false;
+    // Overflow of a finite-looking number ("1e999") would silently become inf.
+    const bool literal = std::isnan(v) || (std::isinf(v) && errno != ERANGE);
+    if (!literal && (!std::isfinite(v) || (size == 4 && std::abs(v) > 3.4028234663852886e38))) return false;
+    return true;
+  }
+  std::size_t i = 0;
+  bool neg = false;
+  if (tok[0] == '+' || tok[0] == '-') { neg = tok[0] == '-'; i = 1; }
+  if (i == tok.size() || tok.size() - i > 20) return false;
+  std::uint64_t mag = 0;
+  for (; i < tok.size(); ++i) {
+    if (tok[i] < '0' || tok[i] > '9') return false;
+    const auto d = static_cast<std::uint64_t>(tok[i] - '0');
+    if (mag > (UINT64_MAX - d) / 10) return false;
+    mag = mag * 10 + d;
+  }
+  const unsigned bits = static_cast<unsigned>(8 * size);
+  if (type == 'U') return (!neg || mag == 0) && (bits == 64 || mag <= (std::uint64_t{1} << bits) - 1);
+  const std::uint64_t lim = std::uint64_t{1} << (bits - 1);  // I: -lim .. lim-1
+  return neg ? mag <= lim : mag < lim;
+}
+
+void check_ascii_body(const std::string& bytes, const Header& h, const std::string& name) {
+  auto fail = [&](const std::string& what) { throw Error(name + ": not a valid PCD file: " + what); };
+  std::vector<std::size_t> field_of;  // value index -> field index
+  for (std::size_t f = 0; f < h.fields.size(); ++f)
+    for (std::uint64_t c = 0; c < h.counts[f]; ++c) field_of.push_back(f);
+  std::uint64_t point = 0, line_no = 0;
+  std::size_t pos = h.data_offset;
+  std::vector<std::string> tok;
+  while (pos < bytes.size()) {
+    std::size_t eol = bytes.find('\n', pos);
+    if (eol == std::string::npos) eol = bytes.size();
+    ++line_no;
+    tok.clear();
+    for (std::size_t i = pos; i < eol;) {  // PCL splits on space, tab and carriage return
+      while (i < eol && (bytes[i] == ' ' || bytes[i] == '\t' || bytes[i] == '\r')) ++i;
+      std::size_t j = i;
+      while (j < eol && bytes[j] != ' ' && bytes[j] != '\t' && bytes[j] != '\r') ++j;
+      if (j > i) tok.emplace_back(bytes, i, j - i);
+      i = j;
+    }
+    pos = eol + 1;
+    if (tok.empty()) continue;  // PCL skips empty lines
+    const std::string where = "ascii data line " + std::to_string(line_no);
+    if (point == h.points) fail(where + ": more points than POINTS " + std::to_string(h.points));
+    if (tok.size() != field_of.size())
+      fail(where + " has " + std::to_string(tok.size()) + " values, the header says " + std::to_string(field_of.size()));
+    for (std::size_t v = 0; v < tok.size(); ++v) {
+      const std::size_t f = field_of[v];
+      if (h.fields[f] == "_") continue;  // padding: PCL skips it
+      if (!ascii_value_ok(tok[v], h.types[f], h.sizes[f]))
+        fail(where + ": field " + quote_for_message(h.fields[f]) + " = '" + quote_for_message(tok[v]) +
+             "' is not a " + (h.types[f] == 'F' ? "number" : "TYPE " + std::string(1, h.types[f]) + " SIZE " + std::to_string(h.sizes[f]) + " integer"));
+    }
+    ++point;
+  }
+  if (point != h.points) fail("truncated ascii data (" + std::to_string(point) + " of " + std::to_string(h.points) + " points)");
 }
 
 int field_index(const pcl::PCLPointCloud2& c, const char* name) {
@@ -197,6 +274,7 @@ PcdCloud parse_pcd(const std::string& bytes, const std::string& name) {
   static const bool quiet = [] { pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS); return true; }();
   (void)quiet;
   const Header h = check_header(bytes, name);
+  if (h.data == "ascii") check_ascii_body(bytes, h, name);
   pcl::PCLPointCloud2 c2;
   pcl::PCDReader reader;
   Eigen::Vector4f origin;
@@ -266,7 +344,7 @@ PcdFormat parse_pcd_format(const std::string& text, const std::string& what) {
   if (text == "ascii") return PcdFormat::ascii;
   if (text == "binary") return PcdFormat::binary;
   if (text == "binary_compressed") return PcdFormat::binary_compressed;
-  throw Error(what + ": '" + text + "' is not one of ascii, binary, binary_compressed");
+  throw Error(what + ": '" + quote_for_message(text) + "' is not one of ascii, binary, binary_compressed");
 }
 
 PcdCloud read_pcd(const std::string& path) { return parse_pcd(read_file_bytes(path), display_name(path)); }
