@@ -75,6 +75,15 @@ TEST_CASE("fuzz regression: a control YAML whose parse error quotes a control by
   CHECK(msg.find('\n') == std::string::npos);
 }
 
+TEST_CASE("fuzz regression: a malformed control YAML that hung yaml-cpp's LoadAll returns", "[fuzz]") {
+  // Found by fuzz_control_yaml (a timeout): YAML::LoadAll loops forever on ",? [, \0"; the
+  // second-document check no longer goes through it. yaml-cpp's Load reads this as null.
+  const std::string text = test::read_file(test::source_path("tests/fuzz/regressions/control_yaml_loadall_hang.yaml"));
+  unveil::ControlParams params;
+  CHECK(error_of([&] { unveil::apply_control_yaml_text(text, "c.yaml", params, nullptr); }) == "(no error)");
+  CHECK(params.validate().empty());
+}
+
 TEST_CASE("quote_for_message escapes control characters and cuts long text", "[fuzz]") {
   CHECK(unveil::quote_for_message("0.5,1,2") == "0.5,1,2");
   CHECK(unveil::quote_for_message("a\tb\r\n\x01\x7f") == "a\\tb\\r\\n\\x01\\x7f");
@@ -88,8 +97,14 @@ TEST_CASE("control YAML: duplicate keys and extra documents are refused", "[fuzz
         "c.yaml: key 'k' is given twice");
   CHECK(error_of([&] { unveil::apply_control_yaml_text("k: 1\n---\nk: 2\n", "c.yaml", params, nullptr); }) ==
         "c.yaml: more than one YAML document");
-  unveil::apply_control_yaml_text("k: 0.25\n...\n", "c.yaml", params, nullptr);  // one document, explicit end
+  CHECK(error_of([&] { unveil::apply_control_yaml_text("k: 1\n...\nk: 2\n", "c.yaml", params, nullptr); }) ==
+        "c.yaml: more than one YAML document");
+  CHECK(error_of([&] { unveil::apply_control_yaml_text("---\n--- {k: 2}\n", "c.yaml", params, nullptr); }) ==
+        "c.yaml: more than one YAML document");
+  unveil::apply_control_yaml_text("%YAML 1.2\n---\nk: 0.25 # ---\n...\n# end\n", "c.yaml", params, nullptr);  // one document
   CHECK(params.k == 0.25);
+  unveil::apply_control_yaml_text("--- {k_p: 3}\n", "c.yaml", params, nullptr);
+  CHECK(params.k_p == 3.0);
 }
 
 TEST_CASE("pcd ascii: every value is checked against its field and the point count", "[fuzz][pcd]") {

@@ -22,16 +22,49 @@ double as_number(const YAML::Node& node, const std::string& name, const std::str
     throw Error(name + ": " + key + " = '" + quote_for_message(node.Scalar()) + "' is not a number");
   }
 }
+
+// Whether the text holds more than one YAML document: a "---" marker after content or after
+// another "---", or content after a "..." end marker. Markers are only recognised at column 0,
+// where the YAML spec allows nothing else to start with them.
+bool has_second_document(const std::string& text) {
+  bool started = false, content = false, ended = false;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    std::size_t eol = text.find('\n', pos);
+    if (eol == std::string::npos) eol = text.size();
+    const std::string line = text.substr(pos, eol - pos);
+    pos = eol + 1;
+    auto marker = [&](const char* m) {
+      return line.compare(0, 3, m) == 0 && (line.size() == 3 || line[3] == ' ' || line[3] == '\t' || line[3] == '\r');
+    };
+    auto has_content = [](const std::string& l, std::size_t from) {
+      const std::size_t i = l.find_first_not_of(" \t\r", from);
+      return i != std::string::npos && l[i] != '#';
+    };
+    if (marker("---")) {
+      if (started || content) return true;
+      started = true;
+      content = has_content(line, 3);
+    } else if (marker("...")) {
+      ended = true;
+    } else if (has_content(line, 0) && !(line[0] == '%' && !started && !content)) {
+      if (ended) return true;
+      content = true;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 void apply_control_yaml_text(const std::string& text, const std::string& name, ControlParams& params,
                              std::optional<Eigen::Vector3d>* roi) {
   YAML::Node root;
   try {
-    // LoadAll: a second document ("---") would otherwise be ignored without a word.
-    const std::vector<YAML::Node> docs = YAML::LoadAll(text);
-    if (docs.size() > 1) throw Error(name + ": more than one YAML document");
-    if (!docs.empty()) root = docs.front();
+    // YAML::Load reads the first document only; a second one would be ignored without a word.
+    // (YAML::LoadAll cannot tell: yaml-cpp 0.7's loops forever on some malformed input.)
+    if (has_second_document(text)) throw Error(name + ": more than one YAML document");
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     // yaml-cpp's message can quote the offending byte (a NUL, a newline): keep the error one line.
     std::string where;
