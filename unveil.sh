@@ -43,13 +43,46 @@ case "${1:-}" in
     build
     ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$JOBS"
     ;;
+  test-asan)
+    # The whole suite built with AddressSanitizer + UBSan (CMakePresets.json, preset asan) in
+    # build-asan/; the test preset sets ASAN_OPTIONS/UBSAN_OPTIONS so that any report fails.
+    install_missing
+    [[ -f build-asan/CMakeCache.txt ]] || cmake --preset asan >/dev/null
+    cmake --build --preset asan -j "$JOBS"
+    ctest --preset asan -j "$JOBS"
+    ;;
   demo)
+    # Issue 7: the closed loop of Section VI on the default vine scene (UR5e + D435 + pipeline),
+    # recorded into out/demo/ with the paper's figures, then a short summary table.
     build >/dev/null
-    echo "unveil velocity on data/canned/stalk_behind_leaf.pcd (config data/canned/velocity.yaml):" >&2
-    "$BUILD_DIR/bin/unveil" velocity data/canned/stalk_behind_leaf.pcd --config data/canned/velocity.yaml
+    mkdir -p out/demo
+    echo "unveil vine --out out/demo --force (10 s of the Section VI loop on the default scene):" >&2
+    "$BUILD_DIR/bin/unveil" vine --out out/demo --force --quiet > out/demo/run.json
+    python3 - out/demo/run.json <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+r = j["roi_radius_m"]
+rows = [
+    ("distance to the ROI centre [m]", "%.3f -> %.3f (r = %.2f)" % (j["start_distance_m"], j["final_distance_m"], r)),
+    ("centring angle theta [rad]", "%.3f -> %.4f" % (j["start_theta_rad"], j["final_theta_rad"])),
+    ("visible stalk points", "%d at first detection (t = %.2f s) -> %d at the end" % (
+        j["visible_first_detection"], j["time_detection_s"], j["visible_final"])),
+    ("visible fraction of the stalk", "%.3f at first detection -> %.3f at the end" % (
+        j["first_detection_visible_fraction"], j["final_visible_fraction"])),
+    ("time to the ROI / to settle [s]", "%.2f / %.2f" % (j["time_roi_s"], j["time_settle_s"])),
+    ("pipeline time median / max [ms]", "%.1f / %.1f" % (j["median_pipeline_ms"], j["max_pipeline_ms"])),
+    ("wall time for %.0f s simulated" % j["duration_s"], "%.1f s" % j["wall_s"]),
+    ("joint limits", "respected" if j["limits_ok"] else "EXCEEDED"),
+]
+w = max(len(a) for a, _ in rows)
+for a, b in rows:
+    print("  %-*s  %s" % (w, a, b))
+PY
+    echo "figures: out/demo/fig7_views.png out/demo/fig8a_path.png out/demo/fig8b_visible.png out/demo/fig9_distance.png" >&2
+    echo "summary: out/demo/summary.json; recording: out/demo/frames/, joints.csv, twists.csv (unveil replay out/demo)" >&2
     ;;
   *)
-    echo "usage: ./unveil.sh demo|test|build" >&2
+    echo "usage: ./unveil.sh demo|test|test-asan|build" >&2
     exit 2
     ;;
 esac

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include "unveil/robot/two_rate_loop.hpp"
 
@@ -89,6 +90,39 @@ TEST_CASE("robot loop: the sum is low-pass filtered with the pole -2.5", "[robot
       CHECK((s.u_c_filtered - v * (1.0 - std::exp(-2.5 * t))).norm() <= v_c1_max + 1e-15);
     }
   }
+}
+
+TEST_CASE("robot loop: with the filter on v_c2 only, v_c1 goes to the stepper unfiltered", "[robot]") {
+  const Ur5e arm;
+  TwoRateLoopParams params;
+  params.low_pass_input = unveil::LowPassInput::v_c2;
+  CHECK(params.validate().empty());
+  // ROI centre 1 m ahead and off-axis: v_c1 is large from the first cycle (eq. (3)); a constant v_c2
+  // arrives at 15 fps. Sent = v_c1 + LPF(v_c2): the v_c2 part follows the step response.
+  const Eigen::Vector3d p_base_roi = arm.fk_cam(kWork) * Eigen::Vector3d(0.1, 0, 1.0);
+  TwoRateLoop loop(arm, params, kWork, p_base_roi);
+  const Twist v = tw(0.01, 0, 0, 0, 0.02, 0);
+  double next_capture = 0.0;
+  for (int k = 1; k <= 300; ++k) {
+    const double t = k * params.robot_period;
+    while (next_capture <= t) {
+      loop.submit_v_c2(v, next_capture, next_capture);
+      next_capture += 1.0 / 15.0;
+    }
+    const LoopStep s = loop.step(t);
+    REQUIRE(!s.result.v_c2_stale);
+    const Twist filtered_v_c2 = v * (1.0 - std::exp(-2.5 * t));
+    INFO("t = " << t);
+    REQUIRE((s.u_c_filtered - (s.v_c1 + filtered_v_c2)).norm() <= 1e-12);
+    REQUIRE((loop.filter_output() - filtered_v_c2).norm() <= 1e-12);
+    if (k == 1) CHECK(s.v_c1.head<3>().norm() > 1.0);  // no lag on v_c1: sent in full at once
+  }
+  // The same set-up filtering u_c lags v_c1 by the filter: the first cycle sends 1 - exp(-2.5 dt) of it.
+  TwoRateLoopParams pu;
+  TwoRateLoop lu(arm, pu, kWork, p_base_roi);
+  const LoopStep s1 = lu.step(pu.robot_period);
+  CHECK((s1.u_c_filtered - s1.u_c * (1.0 - std::exp(-2.5 * pu.robot_period))).norm() <= 1e-12);
+  CHECK(std::string(unveil::to_string(unveil::LowPassInput::v_c2)) == "v_c2");
 }
 
 TEST_CASE("robot loop: v_c2 is held from its arrival, with latency and out-of-order samples", "[robot]") {

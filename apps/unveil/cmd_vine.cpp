@@ -12,6 +12,7 @@
 #include "common.hpp"
 #include "registry.hpp"
 #include "unveil/io/cli_parse.hpp"
+#include "unveil/io/config.hpp"
 #include "unveil/io/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/sim/recording.hpp"
@@ -35,6 +36,7 @@ struct Options {
   std::string render = "columns";
   std::string range = "0.5";
   std::string v2_max;
+  std::string low_pass = "v_c2";
   std::vector<std::string> outages;
   int threads = 0;
   bool no_figures = false, force = false, quiet = false;
@@ -46,6 +48,19 @@ long parse_int(const std::string& text, const std::string& what, long lo) {
   if (v != std::floor(v) || v < static_cast<double>(lo) || v > 9.0e15)
     throw Error(what + ": '" + text + "' must be an integer >= " + std::to_string(lo));
   return static_cast<long>(v);
+}
+
+/// The control parameters of the vine loop: sim::vine_control_params() (the paper's gains with the
+/// loop's clamps), then --config, then the flags.
+ControlParams resolve_vine_control(const ControlOptions& c) {
+  ControlParams p = sim::vine_control_params();
+  if (!c.config.empty()) apply_control_yaml(c.config, p, nullptr);
+  auto set = [](double& dst, const std::optional<double>& v) { if (v) dst = *v; };
+  set(p.d_c, c.d_c); set(p.d_0, c.d_0); set(p.k, c.k); set(p.k_p, c.k_p); set(p.k_o, c.k_o);
+  set(p.roi_radius, c.radius); set(p.r_hat_min, c.r_hat_min); set(p.lever_min, c.lever_min);
+  const std::string err = p.validate();
+  if (!err.empty()) throw Error("bad parameter: " + err);
+  return p;
 }
 
 std::string figure_script() {
@@ -121,9 +136,12 @@ int run(const Options& o) {
   cfg.duration_s = parse_number(o.duration, "--duration");
   cfg.rate = sim::parse_v2_rate(o.rate);
   cfg.controller = sim::parse_vine_controller(o.controller);
-  cfg.loop.control = o.control.resolve(nullptr);
+  cfg.loop.control = resolve_vine_control(o.control);
   if (o.control.radius) scene.roi_radius = *o.control.radius;
   cfg.ooi_range_m = parse_number(o.range, "--ooi-range");
+  if (o.low_pass == "u_c") cfg.loop.low_pass_input = LowPassInput::u_c;
+  else if (o.low_pass == "v_c2") cfg.loop.low_pass_input = LowPassInput::v_c2;
+  else throw Error("--low-pass: '" + o.low_pass + "' must be u_c or v_c2");
   cfg.threads = o.threads;
   if (o.render == "columns") cfg.render_columns = true;
   else if (o.render == "full") cfg.render_columns = false;
@@ -263,6 +281,9 @@ const Registrar reg(
       sub.add_option("--v2-max", o->v2_max,
                      "saturation of v_c2 V,W [m/s, rad/s] keeping its direction, or off (the paper's raw v_c2) "
                      "(default 0.1,0.5)");
+      sub.add_option("--low-pass", o->low_pass,
+                     "what the low-pass filter (pole -2.5) smooths: v_c2 (only the camera-rate term; v_c1 goes "
+                     "straight to the stepper) or u_c (the whole sum) (default v_c2)");
       sub.add_option("--ooi-range", o->range, "detection range of the stalk [m] (default 0.5, Section VI)");
       sub.add_option("--threads", o->threads, "pipeline threads (0: all)");
       sub.add_option("--camera-outage", o->outages,
@@ -271,6 +292,14 @@ const Registrar reg(
       sub.add_flag("--force", o->force, "with --out: write into a non-empty directory");
       sub.add_flag("--quiet", o->quiet, "no progress or table on stderr");
       o->control.add_to(sub);
+      {  // the vine loop's own clamp defaults (sim::vine_control_params), not the library's
+        const ControlParams v = sim::vine_control_params();
+        sub.get_option("--r-hat-min")
+            ->description("smallest r_hat the barrier is evaluated at [m] (vine default " + CLI::detail::to_string(v.r_hat_min) + ")");
+        sub.get_option("--lever-min")
+            ->description("smallest lever arm |p_hat - p_i| in eq. (9) [m] (vine default " + CLI::detail::to_string(v.lever_min) +
+                          "; the library's is 1e-3)");
+      }
       return [o] { return run(*o); };
     });
 

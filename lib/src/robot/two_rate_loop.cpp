@@ -9,6 +9,8 @@
 
 namespace unveil {
 
+const char* to_string(LowPassInput f) { return f == LowPassInput::u_c ? "u_c" : "v_c2"; }
+
 std::string TwoRateLoopParams::validate() const {
   std::ostringstream os;
   os.precision(17);
@@ -20,6 +22,7 @@ std::string TwoRateLoopParams::validate() const {
     os << "low_pass_pole = " << low_pass_pole << ": must be finite and negative";
     return os.str();
   }
+  if (low_pass_input != LowPassInput::u_c && low_pass_input != LowPassInput::v_c2) return "low_pass_input: not u_c or v_c2";
   std::string e = control.validate();
   if (!e.empty()) return "control." + e;
   e = stepper.validate();
@@ -82,24 +85,28 @@ LoopStep TwoRateLoop::step(double t) {
   out.u_c = out.v_c1 + out.v_c2;  // eq. (1)
 
   if (!std::isfinite(dt) || dt <= 0.0) {
-    out.result = stepper_.step(q_, filter_.output(), dt);  // invalid: holds
+    out.result = stepper_.step(q_, sent_, dt);  // invalid: holds
     out.result.v_c2_stale = stale;
-    out.u_c_filtered = filter_.output();
+    out.u_c_filtered = sent_;
     return out;
   }
 
   if (stale && params_.stepper.stale_policy == StalePolicy::stop) {
     filter_.reset();  // the arm stops; it restarts from rest when a fresh v_c2 arrives
-    out.u_c_filtered = filter_.output();
+    sent_.setZero();
+    out.u_c_filtered = sent_;
     out.result = stepper_.step(q_, out.v_c1, out.v_c2, out.v_c2_age, dt);
   } else if (!out.u_c.allFinite()) {
     // Reject without poisoning the filter state: the arm holds this cycle.
     out.result = stepper_.step(q_, out.u_c, dt);
     out.result.v_c2_stale = stale;
-    out.u_c_filtered = filter_.output();
+    out.u_c_filtered = sent_;
   } else {
-    out.u_c_filtered = filter_.step(out.u_c, dt);  // low-pass, pole a (Section VI)
-    out.result = stepper_.step(q_, out.u_c_filtered, dt);
+    // Low-pass, pole a (Section VI): the whole u_c, or only v_c2 before it joins v_c1, eq. (1).
+    if (params_.low_pass_input == LowPassInput::u_c) sent_ = filter_.step(out.u_c, dt);
+    else sent_ = out.v_c1 + filter_.step(out.v_c2, dt);
+    out.u_c_filtered = sent_;
+    out.result = stepper_.step(q_, sent_, dt);
     out.result.v_c2_stale = stale;
   }
   if (!out.result.invalid) q_ = out.result.q;

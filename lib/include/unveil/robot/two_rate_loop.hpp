@@ -1,7 +1,9 @@
 // The two rates of Section VI as one loop object. Every robot cycle (2 ms):
 //   v_c1 = eq. (3) from the current FK, for the ROI centre given in the base (world) frame;
 //   v_c2 = the latest sample that has *arrived* (sample-and-hold), dropped when stale;
-//   u_c  = v_c1 + v_c2, eq. (1), low-pass filtered (pole a = -2.5 on the robot, Section VI);
+//   u_c  = v_c1 + v_c2, eq. (1), low-pass filtered (pole a = -2.5 on the robot, Section VI):
+//          either the whole sum (LowPassInput::u_c) or only the held v_c2 before it is added
+//          (LowPassInput::v_c2; the paper motivates the filter by v_c2's discontinuity, Section IV-B);
 //   q   <- Stepper::step(q, u_c filtered, dt).
 // v_c2 comes at the camera rate (15 fps, ~67 ms) with a latency: submit_v_c2() records it with the
 // time its frame was captured and the time its computation finishes; it is used from that arrival
@@ -19,9 +21,19 @@
 
 namespace unveil {
 
+/// Which signal the first-order low-pass filter smooths. The paper says "a pole of a = -2.5 for the
+/// low pass filtering of the signal" (Section VI) and motivates the filter by the discontinuity of
+/// v_c2 in time (Section IV-B); v_c1 of eq. (3) is continuous.
+enum class LowPassInput {
+  u_c,   ///< the whole sum: sent = LPF(v_c1 + v_c2)
+  v_c2,  ///< only the camera-rate term: sent = v_c1 + LPF(v_c2)
+};
+const char* to_string(LowPassInput f);
+
 struct TwoRateLoopParams {
   double robot_period = 0.002;   ///< robot control cycle [s], Section VI
-  double low_pass_pole = -2.5;   ///< pole a of the low-pass filter on u_c [1/s], Section VI
+  double low_pass_pole = -2.5;   ///< pole a of the low-pass filter [1/s], Section VI
+  LowPassInput low_pass_input = LowPassInput::u_c;  ///< what the filter smooths
   ControlParams control;         ///< k_p, k_o, ROI radius of eq. (2)-(4) (the rest is unused here)
   StepperParams stepper;         ///< limits, damping, v_c2 timeout and stale policy
 
@@ -38,6 +50,7 @@ struct LoopStep {
   Twist v_c2 = Twist::Zero();                             ///< held v_c2 actually used (0 if stale)
   Twist u_c = Twist::Zero();                              ///< v_c1 + v_c2, eq. (1), before the filter
   Twist u_c_filtered = Twist::Zero();                     ///< what was sent to the stepper
+                                                          ///< (LPF(u_c), or v_c1 + LPF(v_c2))
   double v_c2_age = 0.0;                                  ///< age of the held v_c2 [s] (inf: none yet)
   StepResult result;                                      ///< the stepper's result (q after the cycle)
 };
@@ -68,7 +81,10 @@ class TwoRateLoop {
   double time() const { return t_; }
   const JointVector& q() const { return q_; }
   Eigen::Isometry3d T_base_cam() const { return stepper_.model().fk_cam(q_); }
-  const Twist& u_c_filtered() const { return filter_.output(); }
+  /// The twist last sent to the stepper (LPF(u_c), or v_c1 + LPF(v_c2)).
+  const Twist& u_c_filtered() const { return sent_; }
+  /// The filter's state: LPF(u_c) or LPF(v_c2), as params().low_pass_input says.
+  const Twist& filter_output() const { return filter_.output(); }
   const TwoRateLoopParams& params() const { return params_; }
   const Stepper& stepper() const { return stepper_; }
 
@@ -81,6 +97,7 @@ class TwoRateLoop {
   TwoRateLoopParams params_;
   Stepper stepper_;
   LowPassFilter filter_;
+  Twist sent_ = Twist::Zero();
   SampleHold hold_;
   double held_capture_time_;
   std::deque<Pending> pending_;

@@ -99,6 +99,12 @@ Eigen::Isometry3d base_from_xyz_yaw(double x, double y, double z, double yaw);
 /// to 1e-9 m / 1e-9 rad.
 JointVector solve_camera_ik(const Ur5e& arm, const Eigen::Isometry3d& T_base_cam_goal, const StepperParams& limits);
 
+/// The vine loop's control parameters: the paper's gains (ControlParams' defaults) with the clamps
+/// chosen for the loop (see VineLoopConfig::loop and the README).
+ControlParams vine_control_params();
+/// The vine loop's two-rate parameters: 2 ms, pole -2.5 on v_c2 only, vine_control_params().
+TwoRateLoopParams vine_loop_params();
+
 struct VineLoopConfig {
   double duration_s = 10.0;   ///< simulated time [s]
   double camera_fps = 15.0;   ///< Section VI: 15 fps
@@ -106,7 +112,7 @@ struct VineLoopConfig {
   VineController controller = VineController::paper;
   /// 2 ms cycle, pole -2.5, paper gains (k_p = k_o = 5, r = 0.4), limits, v_c2 timeout.
   /// loop.control is also the pipeline's control (d_c = 1e-3, d_0 = 0.01, k = 0.05, clamps).
-  TwoRateLoopParams loop;
+  TwoRateLoopParams loop = vine_loop_params();
   double ooi_range_m = 0.5;   ///< detection range of the stalk [m], Section VI
   int every = 5;              ///< uniform undersampling of the 1280x720 frame, Section VI
   int threads = 0;            ///< pipeline threads (0: all)
