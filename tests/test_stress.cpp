@@ -117,7 +117,7 @@ TEST_CASE("stress: 20k random degenerate clouds and 20k stepper steps stay finit
   const auto j = nlohmann::json::parse(r.out);
   CHECK(j["ok"].get<bool>());
   CHECK(j["clouds"].get<long>() == 20000);
-  CHECK(j["evaluations"].get<long>() >= 3 * 20000);  // brute, frustum and (mostly) kdtree
+  CHECK(j["evaluations"].get<long>() > 3 * 20000);  // brute, pruned brute, frustum; kdtree on every 8th
   CHECK(j["non_finite"].get<long>() == 0);
   CHECK(j["bound_violations"].get<long>() == 0);
   CHECK(j["pair_count_mismatches"].get<long>() == 0);

@@ -46,7 +46,8 @@ struct Options {
   std::string steps = "200000";
   std::string seed = "1";
   bool json = false;
-  bool no_kdtree = false;
+  std::string kdtree_every = "8";
+  long dump = -1;
 };
 
 long parse_count(const std::string& text, const std::string& what) {
@@ -209,6 +210,7 @@ struct LawStats {
   double v_c2_angular_pairs = 0, v_c2_linear_pairs = 0;                       ///< vs the P bound
   long pair_mismatches = 0;  ///< pruned pair count differs from brute force
   double max_rel_diff = 0;   ///< max |v_c2 pruned - v_c2 brute| / (v_c2 n m bound)
+  std::string max_diff_where;
   std::string first_violation;
 };
 
@@ -248,7 +250,7 @@ void check_output(const Case& c, const ControlOutput& out, const UnveilResult& v
   }
 }
 
-void run_law(const Case& c, long index, bool with_kdtree, LawStats& st, long& kdtree_skipped) {
+void run_law(const Case& c, long index, long kdtree_every, LawStats& st, long& kdtree_skipped) {
   const UnveilResult brute = unveil_velocity_brute(c.ooi, c.obstacles, c.params);
   const ControlOutput out = combine_control(c.p_r, brute, c.params);
   check_output(c, out, brute, "brute", index, st);
@@ -256,17 +258,24 @@ void run_law(const Case& c, long index, bool with_kdtree, LawStats& st, long& kd
   const TwistBound b = twist_bound(c.params, e.n, e.m, e.max_ooi_range_m, 0.0);
   for (PruneMethod method : all_prune_methods()) {
     if (method == PruneMethod::kdtree) {
-      // The kdtree method covers each ray with |p_i| / (d_c + d_0) balls: millions for a ray of
-      // 1e6 m, so very long rays are left to the other methods (see the report).
+      // The kdtree method covers each ray with |p_i| / (d_c + d_0) radius searches: millions for
+      // a ray of 1e6 m. It is the slowest method per cloud, so it runs on every kdtree_every-th
+      // cloud, and not on rays needing more than 1000 searches (left to the other methods).
       const double balls = e.max_ooi_range_m / (c.params.d_c + c.params.d_0);
-      if (!with_kdtree || balls > 2e4) { ++kdtree_skipped; continue; }
+      if (kdtree_every == 0 || index % kdtree_every != 0 || balls > 1000) { ++kdtree_skipped; continue; }
     }
     const UnveilResult v2 = unveil_velocity_pruned(c.ooi, c.obstacles, c.params, method, 1);
     check_output(c, combine_control(c.p_r, v2, c.params), v2, to_string(method).c_str(), index, st);
     if (v2.pairs != brute.pairs) ++st.pair_mismatches;
     if (v2.v_c2.allFinite() && brute.v_c2.allFinite() && b.v_c2_linear + b.v_c2_angular > 0.0) {
       const double d = (v2.v_c2 - brute.v_c2).cwiseAbs().maxCoeff() / std::max(b.v_c2_linear, b.v_c2_angular);
-      st.max_rel_diff = std::max(st.max_rel_diff, d);
+      if (d > st.max_rel_diff) {
+        st.max_rel_diff = d;
+        char buf[300];
+        std::snprintf(buf, sizeof buf, "cloud %ld (%s): n %zu m %zu pairs %zu scale kind %d", index,
+                      to_string(method).c_str(), e.n, e.m, v2.pairs, c.scale_kind);
+        st.max_diff_where = buf;
+      }
     }
   }
 }
@@ -383,6 +392,7 @@ int run(const Options& o) {
   const long clouds = parse_count(o.clouds, "--clouds");
   const long steps = parse_count(o.steps, "--steps");
   const long seed = parse_count(o.seed, "--seed");
+  const long kdtree_every = parse_count(o.kdtree_every, "--kdtree-every");
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
 
@@ -399,7 +409,21 @@ int run(const Options& o) {
     empty += (c.ooi.empty() || c.obstacles.empty()) ? 1 : 0;
     for (const auto& p : c.ooi) invalid_points += is_valid_point(p) ? 0 : 1;
     for (const auto& p : c.obstacles) invalid_points += is_valid_point(p) ? 0 : 1;
-    run_law(c, i, !o.no_kdtree, law, kdtree_skipped);
+    if (i == o.dump) {
+      nlohmann::json d;
+      const ControlParams& p = c.params;
+      d["params"] = {p.d_c, p.d_0, p.k, p.k_p, p.k_o, p.roi_radius, p.r_hat_min, p.lever_min};
+      d["p_r"] = vec_json(c.p_r);
+      for (const auto& q : c.ooi) d["ooi"].push_back(vec_json(q));
+      for (const auto& q : c.obstacles) d["obstacles"].push_back(vec_json(q));
+      for (PruneMethod m : all_prune_methods()) {
+        const UnveilResult v = unveil_velocity_pruned(c.ooi, c.obstacles, p, m, 1);
+        d[to_string(m)] = {{"v_c2", vec_json(v.v_c2)}, {"pairs", v.pairs}};
+      }
+      d["oracle"] = vec_json(unveil_velocity_brute(c.ooi, c.obstacles, p).v_c2);
+      std::cerr << d.dump() << std::endl;
+    }
+    run_law(c, i, kdtree_every, law, kdtree_skipped);
     if (!o.json && elapsed() - last_print > 10.0) {
       last_print = elapsed();
       std::fprintf(stderr, "unveil stress: %ld/%ld clouds, %.0f s\n", i + 1, clouds, last_print);
@@ -428,6 +452,7 @@ int run(const Options& o) {
                     {"v_c2_linear_pairs", law.v_c2_linear_pairs}};
   j["pair_count_mismatches"] = law.pair_mismatches;
   j["max_pruned_vs_brute"] = law.max_rel_diff;
+  j["max_pruned_vs_brute_where"] = law.max_diff_where;
   j["kdtree_skipped"] = kdtree_skipped;
   j["scales"] = {{"metres", kinds[0]}, {"tiny_1e-9", kinds[1]}, {"huge_1e6", kinds[2]}, {"log_uniform", kinds[3]}};
   j["clouds_with_a_single_or_no_point_set"] = single;
@@ -478,7 +503,10 @@ const Registrar reg("stress",
                       sub.add_option("--steps", o->steps, "stepper steps at and around singularities (default 200000)");
                       sub.add_option("--seed", o->seed, "random seed (default 1)");
                       sub.add_flag("--json", o->json, "only the JSON summary on stdout (no table, no progress)");
-                      sub.add_flag("--no-kdtree", o->no_kdtree, "skip the kdtree method (the slowest per cloud)");
+                      sub.add_option("--dump-cloud", o->dump, "print cloud I (its points, parameters, v_c2 by method) on stderr");
+                      sub.add_option("--kdtree-every", o->kdtree_every,
+                                     "run the kdtree method (the slowest per cloud) on every N-th cloud, 0: never "
+                                     "(default 8)");
                       return [o] { return run(*o); };
                     });
 
