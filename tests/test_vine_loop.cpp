@@ -1,5 +1,6 @@
 // The closed loop of Section VI on the virtual rig (sim/vine_loop.hpp): a short run on the default
-// scene reaches the ROI and raises the visible OOI count; limits are never exceeded; the pipeline
+// scene reaches the ROI and raises the visible OOI count (and reach-only does not unveil as much);
+// limits are never exceeded; the loop's defaults are the paper's gains with the documented clamps; the pipeline
 // is deterministic and equals the brute-force v_c2; the IK reproduces the start pose.
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -61,11 +62,20 @@ TEST_CASE("vine loop: a short run on the default scene reaches the ROI and raise
   CHECK(s.visible_first_detection > 0);                 // ... then the stalk comes into range
   CHECK(s.final_distance_m <= s.roi_radius_m + 0.01);   // objective 1
   CHECK(s.final_theta_rad < 0.1);                       // objective 2
-  // Objective 3: once in range the pipeline sees far more of the stalk than at first detection.
-  // (The end count is not asserted: on this scene the camera dives into the ROI and loses the
-  // stalk, see the README's Section VI notes.)
-  CHECK(s.visible_max >= 3 * s.visible_first_detection);
-  CHECK(s.visible_max > 50);
+  // Objective 3: at the end the pipeline sees at least three times the stalk points of the first
+  // detection (issue 7's target), and the renderer's truth agrees: a larger share of the stalk is
+  // visible than at first detection, and most of it. Reach-only on the same scene ends lower.
+  CHECK(s.visible_first_detection > 50);
+  CHECK(s.visible_final >= 3 * s.visible_first_detection);
+  CHECK(s.final_visible_fraction > s.first_detection_visible_fraction + 0.2);
+  CHECK(s.final_visible_fraction > 0.8);
+  CHECK(s.time_settle_s > 0.0);                         // inside the ROI and centred from then on
+  VineLoopConfig reach = cfg;
+  reach.controller = VineController::reach_only;
+  const VineSummary r = run_vine_loop(scene, reach);
+  INFO("reach-only: final visible fraction " << r.final_visible_fraction);
+  CHECK(r.final_visible_fraction < s.final_visible_fraction - 0.3);
+  CHECK(r.limits_ok);
   CHECK(s.frames == 60);                                // 15 fps for 4 s
   CHECK(chk.frames == 60);
   CHECK(chk.cycles == 2000);
@@ -73,6 +83,25 @@ TEST_CASE("vine loop: a short run on the default scene reaches the ROI and raise
   CHECK(chk.max_speed_ratio <= 1.0 + 1e-9);
   CHECK(s.limits_ok);
   CHECK(s.max_joint_speed_ratio <= 1.0 + 1e-9);
+}
+
+TEST_CASE("vine loop: the defaults are the paper's gains, the filter on v_c2 and the loop's lever clamp", "[vine]") {
+  const VineLoopConfig cfg;
+  const ControlParams lib;
+  const ControlParams& c = cfg.loop.control;
+  CHECK(c.d_c == 1e-3);  // Section VI
+  CHECK(c.d_0 == 0.01);
+  CHECK(c.k == 0.05);
+  CHECK(c.k_p == 5.0);
+  CHECK(c.k_o == 5.0);
+  CHECK(c.roi_radius == 0.4);
+  CHECK(cfg.loop.low_pass_pole == -2.5);
+  CHECK(cfg.loop.low_pass_input == LowPassInput::v_c2);
+  CHECK(c.r_hat_min == lib.r_hat_min);
+  CHECK(c.lever_min > lib.lever_min);  // the loop's choice (README), not the library default
+  CHECK(c.lever_min < c.roi_radius);
+  CHECK(c.validate().empty());
+  CHECK(lib.r_hat_min <= 0.05 * lib.d_0);  // issue 2: the library default stays a numerical guard
 }
 
 TEST_CASE("vine loop: reach-only moves on v_c1 alone", "[vine]") {
