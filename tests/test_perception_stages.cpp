@@ -242,3 +242,49 @@ TEST_CASE("stages: a pipeline composes the stage functions", "[perception][stage
   CHECK(same);
   CHECK_THROWS_AS(unveil::Pipeline().then_undersample(0), unveil::Error);
 }
+
+TEST_CASE("stages: classify_frame equals split_by_label(segment(undersample)) point for point", "[perception][stages][segment]") {
+  // A large frame (both OpenMP threads take part) of random colours, a quarter of them red, with
+  // NaN, inf and (0,0,0) points and OOI-coloured points on both sides of the detection range.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> pos(-1.0f, 1.0f), depth(0.05f, 1.2f);
+  std::uniform_int_distribution<int> byte(0, 255), kind(0, 19);
+  Cloud frame;
+  frame.width = 640;
+  frame.height = 120;
+  frame.points.resize(frame.width * frame.height);
+  const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+  for (Point& p : frame.points) {
+    const int k = kind(rng);
+    p = k < 5 ? pt(pos(rng), pos(rng), depth(rng), 200, 20, 25)
+              : pt(pos(rng), pos(rng), depth(rng), static_cast<std::uint8_t>(byte(rng)), static_cast<std::uint8_t>(byte(rng)),
+                   static_cast<std::uint8_t>(byte(rng)));
+    if (k == 6) p.x = nan;
+    if (k == 7) p.z = inf;
+    if (k == 8) p.x = p.y = p.z = 0.0f;
+  }
+  for (int every : {1, 3, 5}) {
+    for (double range : {0.5, std::numeric_limits<double>::infinity()}) {
+      unveil::SegmentParams sp;
+      sp.ooi_range_m = range;
+      unveil::SegmentStats staged_stats, fused_stats;
+      const Cloud staged_cloud = unveil::segment(every == 1 ? unveil::drop_invalid(frame) : unveil::undersample(frame, every), sp, &staged_stats);
+      const unveil::LabeledPoints staged = unveil::split_by_label(staged_cloud);
+      const unveil::LabeledPoints fused = unveil::classify_frame(frame, every, sp, &fused_stats);
+      INFO("every " << every << ", range " << range);
+      REQUIRE(staged.ooi.size() > 100);
+      REQUIRE(fused.ooi.size() == staged.ooi.size());
+      REQUIRE(fused.obstacles.size() == staged.obstacles.size());
+      CHECK(fused.ooi == staged.ooi);
+      CHECK(fused.obstacles == staged.obstacles);
+      CHECK(fused_stats.ooi == staged_stats.ooi);
+      CHECK(fused_stats.obstacles == staged_stats.obstacles);
+      CHECK(fused_stats.dropped_beyond_range == staged_stats.dropped_beyond_range);
+      if (std::isfinite(range)) CHECK(fused_stats.dropped_beyond_range > 0);
+    }
+  }
+  CHECK_THROWS_AS(unveil::classify_frame(frame, 0), unveil::Error);
+  unveil::SegmentParams bad;
+  bad.hsv.sat_lo = 300;
+  CHECK_THROWS_AS(unveil::classify_frame(frame, 5, bad), unveil::Error);
+}

@@ -10,8 +10,4 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& a) {
   return s;
 }
 
-bool is_valid_point(const Eigen::Vector3d& p) {
-  return p.allFinite() && !(p.x() == 0.0 && p.y() == 0.0 && p.z() == 0.0);
-}
-
 }  // namespace unveil

@@ -52,8 +52,7 @@ ControlOutput frame_pipeline(const Cloud& full, const Eigen::Vector3d& p_r, int 
                              const ControlParams& control, PruneMethod method, int threads) {
   const int saved = omp_get_max_threads();
   if (threads > 0) omp_set_num_threads(threads);
-  Cloud labeled = segment(every == 1 ? drop_invalid(full) : undersample(full, every), seg);
-  const LabeledPoints pts = split_by_label(labeled);
+  const LabeledPoints pts = classify_frame(full, every, seg);  // = split_by_label(segment(undersample(...)))
   ControlOutput out = control_law_pruned(p_r, pts.ooi, pts.obstacles, control, method, threads);
   if (threads > 0) omp_set_num_threads(saved);
   return out;

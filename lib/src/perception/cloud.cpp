@@ -4,11 +4,6 @@
 
 namespace unveil {
 
-bool is_valid(const Point& p) {
-  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) &&
-         !(p.x == 0.0f && p.y == 0.0f && p.z == 0.0f);
-}
-
 LabeledPoints split_by_label(const Cloud& cloud) {
   LabeledPoints out;
   std::size_t ooi = 0;

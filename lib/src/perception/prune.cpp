@@ -15,6 +15,16 @@
 #include "unveil/control/roi.hpp"
 #include "unveil/io/error.hpp"
 
+// The frustum kernel's vector loops call log() through glibc's libmvec (declared SIMD here, as
+// glibc's own headers do under -ffast-math; accurate to a few ulp) and are compiled for AVX-512,
+// AVX2 and baseline x86-64, the best one chosen when the library loads (GCC target_clones).
+#if defined(UNVEIL_HAVE_LIBMVEC) && defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+extern "C" double log(double) noexcept __attribute__((simd("notinbranch")));
+#define UNVEIL_SIMD_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define UNVEIL_SIMD_CLONES
+#endif
+
 namespace unveil {
 
 std::string to_string(PruneMethod m) {
@@ -170,6 +180,120 @@ void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const Co
   acc.sum += c * diff;
 }
 
+
+/// Per-thread scratch of the frustum kernel: the candidates of one ray that pass the cheap
+/// pre-test, structure of arrays, evaluated together (vectorised sqrt, log and division).
+struct Batch {
+  std::vector<double> s, px, py, pz, dsq, dist, r_hat, c;
+  std::vector<std::uint32_t> at;  ///< index into the binned obstacle arrays
+  std::size_t cap = 0;
+  void ensure(std::size_t n) {
+    if (n <= cap) return;
+    cap = std::max<std::size_t>(n, 2 * cap + 256);
+    for (auto* v : {&s, &px, &py, &pz, &dsq, &dist, &r_hat, &c}) v->resize(cap);
+    at.resize(cap);
+  }
+};
+
+/// Phase A, branch-free: appends the obstacles [b, e) of the SoA arrays whose projection lies in
+/// (0, |p_i|) and whose squared distance to the ray is below reach^2 (a superset of the pairs of
+/// eq. (9), decided on the same arithmetic as add_pair_fast). Returns the new batch size.
+inline std::size_t gather(const Ray& r, const double* sx, const double* sy, const double* sz, std::uint32_t b,
+                          std::uint32_t e, double reach_sq, Batch& buf, std::size_t k) {
+  buf.ensure(k + (e - b));
+  const double dx = r.d.x(), dy = r.d.y(), dz = r.d.z(), len = r.len;
+  double *S = buf.s.data(), *PX = buf.px.data(), *PY = buf.py.data(), *PZ = buf.pz.data(), *DQ = buf.dsq.data();
+  std::uint32_t* AT = buf.at.data();
+  for (std::uint32_t t = b; t < e; ++t) {
+    const double ox = sx[t], oy = sy[t], oz = sz[t];
+    const double sp = dx * ox + dy * oy + dz * oz;           // d'p_o, as Eigen's dot
+    const double qx = sp * dx - ox, qy = sp * dy - oy, qz = sp * dz - oz;  // p_hat - p_o, eq. (5)
+    const double dq = qx * qx + qy * qy + qz * qz;           // squared distance to the ray
+    S[k] = sp; PX[k] = qx; PY[k] = qy; PZ[k] = qz; DQ[k] = dq; AT[k] = t;
+    k += static_cast<std::size_t>((sp > 0.0) & (sp < len) & (dq < reach_sq));
+  }
+  return k;
+}
+
+/// Phase B1 (vectorised): distance to the ray and r_hat, eq. (6); returns how many decisions
+/// rounding could flip (r_hat within `band` of d_0 or r_hat_min, s within 1e-12 |p_i| of 0 or
+/// |p_i|, an obstacle on the ray), which evaluate() redoes with pair_terms()' arithmetic.
+UNVEIL_SIMD_CLONES
+int distances(const double* __restrict S, const double* __restrict DQ, double* __restrict DIST,
+              double* __restrict RH, int n, double len, double d_c, double d_0, double r_hat_min, double band) {
+  const double eps_s = 1e-12 * len;
+  int border = 0;
+#pragma omp simd reduction(+ : border)
+  for (int j = 0; j < n; ++j) {
+    const double dist = std::sqrt(DQ[j]);
+    const double rh = dist - d_c;
+    DIST[j] = dist;
+    RH[j] = rh;
+    border += (std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band) | (S[j] <= eps_s) |
+              (S[j] >= len - eps_s);
+  }
+  return border;
+}
+
+/// Phase B2 (vectorised): eq. (7)-(9), summed factored. r is clamped to [r_hat_min, d_0]: at
+/// r_hat >= d_0 (outside, or redone exactly) a = 0 and den = d_0^2, so c = 0 exactly.
+UNVEIL_SIMD_CLONES
+void weights(const double* __restrict S, const double* __restrict PX, const double* __restrict PY,
+             const double* __restrict PZ, const double* __restrict DIST, const double* __restrict RH, int n, double len,
+             double d_0, double r_hat_min, double lever_min, double two_log_d0, double* out_sum, long* out_counts) {
+  double sx = 0.0, sy = 0.0, sz = 0.0;
+  long pairs = 0, r_cl = 0, l_cl = 0;
+#pragma omp simd reduction(+ : sx, sy, sz, pairs, r_cl, l_cl)
+  for (int j = 0; j < n; ++j) {
+    const double rh = RH[j];
+    const double a = d_0 - std::min(std::max(rh, r_hat_min), d_0);
+    const double den = d_0 * d_0 - a * a;                     // d_0^2 - (d_0 - r)^2, eq. (7)
+    const double lever = len - S[j];                          // |p_hat - p_i|, eq. (9)
+    // |u| / (|p_hat - p_o| max(lever, lever_min)), |u| = 2 (d_0 - r) / den ln(d_0^2 / den), eq. (7)-(8)
+    const double c = 2.0 * a * (two_log_d0 - std::log(den)) / (den * DIST[j] * std::max(lever, lever_min));
+    sx += c * PX[j];
+    sy += c * PY[j];
+    sz += c * PZ[j];
+    const long inside = rh < d_0;
+    pairs += inside;
+    r_cl += inside & static_cast<long>(rh < r_hat_min);
+    l_cl += inside & static_cast<long>(lever < lever_min);
+  }
+  out_sum[0] = sx; out_sum[1] = sy; out_sum[2] = sz;
+  out_counts[0] = pairs; out_counts[1] = r_cl; out_counts[2] = l_cl;
+}
+
+/// Phase B: eq. (6)-(9) on the batch, summed factored into acc (see FactoredAcc).
+void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz, const ControlParams& params,
+              const KernelConsts& kc, Batch& buf, std::size_t k, FactoredAcc& acc) {
+  if (k == 0) return;
+  const int n = static_cast<int>(k);
+  double *S = buf.s.data(), *DIST = buf.dist.data(), *RH = buf.r_hat.data();
+  const double len = r.len, eps_s = 1e-12 * len;
+  if (distances(S, buf.dsq.data(), DIST, RH, n, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.band) > 0) {
+    for (int j = 0; j < n; ++j) {
+      const double rh = RH[j], dist = DIST[j];
+      const bool border = std::abs(rh - kc.d_0) <= kc.band || std::abs(rh - kc.r_hat_min) <= kc.band ||
+                          dist <= kc.band || S[j] <= eps_s || S[j] >= len - eps_s;
+      if (!border) continue;
+      const std::uint32_t t = buf.at[static_cast<std::size_t>(j)];
+      const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
+      const double sp = r.d.dot(p_o);                        // pair_terms' s, eq. (9) condition
+      if (sp > 0.0 && sp < len) add_pair_exact(r, p_o, sp, params, acc);
+      RH[j] = std::numeric_limits<double>::infinity();       // done: c = 0 in the vector pass
+      DIST[j] = 1.0;
+    }
+  }
+  double sum[3];
+  long counts[3];
+  weights(S, buf.px.data(), buf.py.data(), buf.pz.data(), DIST, RH, n, len, kc.d_0, kc.r_hat_min, kc.lever_min,
+          kc.two_log_d0, sum, counts);
+  acc.sum += Eigen::Vector3d(sum[0], sum[1], sum[2]);
+  acc.pairs += static_cast<std::size_t>(counts[0]);
+  acc.r_hat_clamped += static_cast<std::size_t>(counts[1]);
+  acc.lever_clamped += static_cast<std::size_t>(counts[2]);
+}
+
 int resolve_threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
 
 /// Eq. (11) over the rays in input order, and the totals.
@@ -271,6 +395,7 @@ constexpr double kMinDz = 0.2;     ///< rays within ~78 deg of the optical axis 
 constexpr double kNearZ = 0.02;    ///< obstacles nearer than this depth [m] are tested against every ray
 constexpr double kGamma = 1.25;    ///< depth ratio of one layer
 constexpr int kMaxLayers = 64;
+constexpr double kCellOverWindow = 0.25;  ///< grid cell / image window radius: fewer candidates, more rows
 constexpr std::size_t kMaxCellsPerLayer = 1u << 16;
 
 struct FrustumRay {
@@ -380,7 +505,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
       L.u0 = amin - w;
       L.v0 = bmin - w;
       const double width = (amax - amin) + 2.0 * w, height = (bmax - bmin) + 2.0 * w;
-      L.cell = 0.5 * w;
+      L.cell = kCellOverWindow * w;
       double cells = (width / L.cell + 1.0) * (height / L.cell + 1.0);
       if (cells > static_cast<double>(kMaxCellsPerLayer)) L.cell *= std::sqrt(cells / kMaxCellsPerLayer);
       L.nx = static_cast<std::size_t>(width / L.cell) + 1;
@@ -428,12 +553,14 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
 #pragma omp parallel num_threads(threads) reduction(+ : tested_total)
   {
     std::size_t tested = 0;
+    Batch buf;
 #pragma omp for schedule(dynamic, 8) nowait
     for (long q = 0; q < nr; ++q) {
       const std::uint32_t i = regular[q];
       const Ray& r = rays[i];
       const FrustumRay& f = fr[i];
       FactoredAcc& a = facc[i];
+      std::size_t k = 0;  // batch size
       for (const Layer& L : layers) {
         if (L.z_lo >= f.z_end) break;  // this layer and the deeper ones lie beyond p_i
         const double w = f.lateral / L.z_lo * (1.0 + 1e-7) + 1e-12;  // image window, layer depth >= Z_k
@@ -445,14 +572,22 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
         const std::size_t cy0 = static_cast<std::size_t>(std::max(gy0, 0.0));
         const std::size_t cy1 = static_cast<std::size_t>(std::min(gy1, double(L.ny - 1)));
         for (std::size_t cy = cy0; cy <= cy1; ++cy) {
+          // The window is a disc of radius w about (a, b) (the lateral offset bound is Euclidean):
+          // in this row, only the columns within sqrt(w^2 - dy^2) of a, dy the row's nearest offset.
+          const double y_lo = L.v0 + static_cast<double>(cy) * L.cell, y_hi = y_lo + L.cell;
+          const double dy = std::max({0.0, y_lo - f.b, f.b - y_hi});
+          const double half = std::sqrt(std::max(0.0, w * w - dy * dy));
+          const double hx0 = std::floor((f.a - half - L.u0) / L.cell), hx1 = std::floor((f.a + half - L.u0) / L.cell);
+          const std::size_t rx0 = std::max(cx0, static_cast<std::size_t>(std::max(hx0, 0.0)));
+          const std::size_t rx1 = std::min(cx1, static_cast<std::size_t>(std::max(hx1, 0.0)));
+          if (rx0 > rx1) continue;
           const std::size_t row = L.base + cy * L.nx;
-          const std::uint32_t e = cell_start[row + cx1 + 1];
-          for (std::uint32_t t = cell_start[row + cx0]; t < e; ++t) {
-            ++tested;
-            add_pair_fast(r, sx[t], sy[t], sz[t], params, kc, a);
-          }
+          const std::uint32_t b = cell_start[row + rx0], e = cell_start[row + rx1 + 1];
+          tested += e - b;
+          k = gather(r, sx.data(), sy.data(), sz.data(), b, e, kc.reach_sq, buf, k);
         }
       }
+      evaluate(r, sx.data(), sy.data(), sz.data(), params, kc, buf, k, a);
       for (std::uint32_t j : near) {
         const Eigen::Vector3d& p_o = obs[j];
         add_pair_fast(r, p_o.x(), p_o.y(), p_o.z(), params, kc, a);

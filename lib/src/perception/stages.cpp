@@ -237,6 +237,78 @@ Cloud segment(Cloud in, const SegmentParams& params, SegmentStats* stats) {
   return in;
 }
 
+LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams& params, SegmentStats* stats) {
+  if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
+  const std::string err = params.validate();
+  if (!err.empty()) throw Error("bad threshold: " + err);
+  const HsvThresholds th = params.hsv;
+  const bool limited = std::isfinite(params.ooi_range_m);
+  const double range_sq = params.ooi_range_m * params.ooi_range_m;  // squared distance
+  const std::size_t step = static_cast<std::size_t>(every);
+  const std::size_t count = (frame.points.size() + step - 1) / step;  // indices 0, K, 2K, ...
+  const Point* src = frame.points.data();
+  const int max_threads = std::max(1, omp_get_max_threads());
+  const int threads = count < 8192 ? 1 : max_threads;
+  std::vector<LabeledPoints> part(threads);
+  std::vector<std::size_t> n_far(threads, 0);
+  constexpr std::size_t kChunk = 4096;
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    const std::size_t k_begin = count * static_cast<std::size_t>(t) / threads;
+    const std::size_t k_end = count * static_cast<std::size_t>(t + 1) / threads;
+    LabeledPoints& mine = part[t];
+    mine.obstacles.reserve(k_end - k_begin);
+    cv::Mat bgr(1, static_cast<int>(kChunk), CV_8UC3), hsv(1, static_cast<int>(kChunk), CV_8UC3);
+    std::uint32_t idx[kChunk];  // frame index of each valid point of the chunk
+    std::size_t far = 0;
+    for (std::size_t k0 = k_begin; k0 < k_end; k0 += kChunk) {
+      const std::size_t len = std::min(kChunk, k_end - k0);
+      std::uint8_t* px = bgr.ptr<std::uint8_t>();
+      std::size_t nv = 0;
+      for (std::size_t q = 0; q < len; ++q) {
+        const std::size_t at = (k0 + q) * step;
+        const Point& p = src[at];
+        if (!is_valid(p)) continue;  // undersample drops it
+        px[3 * nv] = p.b;
+        px[3 * nv + 1] = p.g;
+        px[3 * nv + 2] = p.r;
+        idx[nv++] = static_cast<std::uint32_t>(at);
+      }
+      if (nv == 0) continue;
+      const cv::Mat in_view = bgr.colRange(0, static_cast<int>(nv));
+      cv::Mat out_view = hsv.colRange(0, static_cast<int>(nv));
+      cv::cvtColor(in_view, out_view, cv::COLOR_BGR2HSV);  // 8-bit: H in [0, 180), as segment()
+      const std::uint8_t* h = out_view.ptr<std::uint8_t>();
+      for (std::size_t q = 0; q < nv; ++q) {
+        const Point& p = src[idx[q]];
+        const bool sel = th.selects(h[3 * q], h[3 * q + 1], h[3 * q + 2]);
+        if (sel && limited) {
+          const double r_sq = double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z;
+          if (r_sq > range_sq) { ++far; continue; }  // beyond the detection range: dropped
+        }
+        (sel ? mine.ooi : mine.obstacles).emplace_back(p.x, p.y, p.z);
+      }
+    }
+    n_far[t] = far;
+  }
+  if (threads == 1) {
+    if (stats) *stats = {part[0].ooi.size(), part[0].obstacles.size(), n_far[0]};
+    return std::move(part[0]);
+  }
+  LabeledPoints out;
+  std::size_t n_ooi = 0, n_obs = 0, far = 0;
+  for (int t = 0; t < threads; ++t) { n_ooi += part[t].ooi.size(); n_obs += part[t].obstacles.size(); far += n_far[t]; }
+  out.ooi.reserve(n_ooi);
+  out.obstacles.reserve(n_obs);
+  for (int t = 0; t < threads; ++t) {  // thread order = frame order
+    out.ooi.insert(out.ooi.end(), part[t].ooi.begin(), part[t].ooi.end());
+    out.obstacles.insert(out.obstacles.end(), part[t].obstacles.begin(), part[t].obstacles.end());
+  }
+  if (stats) *stats = {n_ooi, n_obs, far};
+  return out;
+}
+
 Pipeline& Pipeline::then_undersample(int every) {
   if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
   return then("undersample", [every](Cloud c) { return undersample(c, every); });

@@ -15,7 +15,10 @@ using Points = std::vector<Eigen::Vector3d>;
 Eigen::Matrix3d skew(const Eigen::Vector3d& a);
 
 /// A point the controller may use: finite coordinates and not exactly (0,0,0), which is how
-/// librealsense and PCL's RealSense grabber mark invalid depth.
-bool is_valid_point(const Eigen::Vector3d& p);
+/// librealsense and PCL's RealSense grabber mark invalid depth. Inline: it runs once per point
+/// of every frame.
+inline bool is_valid_point(const Eigen::Vector3d& p) {
+  return p.allFinite() && !(p.x() == 0.0 && p.y() == 0.0 && p.z() == 0.0);
+}
 
 }  // namespace unveil

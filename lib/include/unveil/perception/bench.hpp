@@ -31,8 +31,8 @@ BenchFrame render_bench_frame(std::uint64_t seed, double distance_m, double scal
 BenchFrame render_occluded_frame(std::uint64_t first_seed = 1, double distance_m = 0.4, double scale = 1.0);
 
 /// The robot's per-frame pipeline from the full frame in memory to the twist: undersample(every)
-/// (skipped when every == 1: drop_invalid), segment(params), split_by_label, then u_c with the
-/// pruned v_c2 on `threads` threads.
+/// (skipped when every == 1: drop_invalid), segment(params), split_by_label, fused in one pass
+/// (classify_frame), then u_c with the pruned v_c2 on `threads` threads.
 ControlOutput frame_pipeline(const Cloud& full, const Eigen::Vector3d& p_r, int every, const SegmentParams& seg,
                              const ControlParams& control, PruneMethod method = kFastestPrune, int threads = 0);
 

@@ -17,9 +17,13 @@
 //            from the line ((a, b) = p_i's image coordinates x/z, y/z), i.e. an image-plane offset
 //            <= R / (d_z z_o). Obstacles are culled against the rays' image bounding box, then
 //            bucketed into geometric depth layers [Z_k, gamma Z_k), each with a 2-D grid over the
-//            image plane whose cell is half the layer's window R / (d_z Z_k). A ray visits only the
-//            layers in front of p_i and, in each, the few cells around its own image point.
-//            Building is O(m), a query O(candidates).
+//            image plane whose cell is a quarter of the layer's window R / (d_z Z_k). A ray visits
+//            only the layers in front of p_i and, in each, the cells that meet the disc of that
+//            radius around its own image point. The candidates are evaluated in batches: a
+//            branch-free pre-test, then vector loops for sqrt, log and division (glibc's libmvec,
+//            AVX-512 / AVX2 / baseline clones picked at load time); decisions that rounding could
+//            flip are redone with pair_terms()' own arithmetic. Building is O(m), a query
+//            O(candidates).
 #pragma once
 #include <string>
 #include <vector>

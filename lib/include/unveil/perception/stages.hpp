@@ -68,6 +68,12 @@ struct SegmentStats {
 /// params.ooi_range_m are dropped. Parallel over points with OpenMP. Throws Error on bad params.
 Cloud segment(Cloud in, const SegmentParams& params = {}, SegmentStats* stats = nullptr);
 
+/// The robot's per-frame front end in one pass over the frame: the same points, in the same order,
+/// as split_by_label(segment(undersample(frame, every), params)) (every == 1: no undersampling),
+/// without the intermediate clouds. Parallel over chunks with OpenMP. Throws Error on bad params.
+LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams& params = {},
+                             SegmentStats* stats = nullptr);
+
 /// The OpenCV HSV (8-bit, H 0-180) of one packed PCL colour, through cvtColor: for tests and tools.
 void rgb_to_hsv(std::uint8_t r, std::uint8_t g, std::uint8_t b, int& h, int& s, int& v);
 
