@@ -3,7 +3,7 @@
 // turns every camera frame (15 fps) into the active-perception twist v_c2, eq. (5)-(11), which the
 // robot adds to the ROI reaching and centring twist v_c1, eq. (2)-(4), as u_c = v_c1 + v_c2, eq. (1).
 //
-//   every 2 ms     : v_c1 from FK at the current joints (TwoRateLoop), held v_c2, low-pass -2.5,
+//   every 2 ms     : v_c1 from FK at the current joints (TwoRateLoop), held v_c2 low-passed (-2.5),
 //                    DLS stepper with the joint speed and position limits;
 //   every 1/15 s   : the camera renders from the pose at that cycle (the capture time), with the
 //                    leaves where the wind has them at that time; the pipeline runs on the frame;
@@ -110,8 +110,11 @@ struct VineLoopConfig {
   double camera_fps = 15.0;   ///< Section VI: 15 fps
   V2Rate rate = V2Rate::paper;
   VineController controller = VineController::paper;
-  /// 2 ms cycle, pole -2.5, paper gains (k_p = k_o = 5, r = 0.4), limits, v_c2 timeout.
-  /// loop.control is also the pipeline's control (d_c = 1e-3, d_0 = 0.01, k = 0.05, clamps).
+  /// 2 ms cycle, pole -2.5 on v_c2 only (v_c1 of eq. (3) is continuous and goes to the stepper
+  /// unfiltered; filtering it made the fast approach overshoot the ROI by 0.17 m, into the leaves),
+  /// paper gains (k_p = k_o = 5, r = 0.4), limits, v_c2 timeout. loop.control is also the
+  /// pipeline's control: d_c = 1e-3, d_0 = 0.01, k = 0.05, r_hat_min = 1e-4 and lever_min = 5 cm
+  /// (vine_control_params(); the README gives the measurements behind both choices).
   TwoRateLoopParams loop = vine_loop_params();
   double ooi_range_m = 0.5;   ///< detection range of the stalk [m], Section VI
   int every = 5;              ///< uniform undersampling of the 1280x720 frame, Section VI
