@@ -47,6 +47,7 @@ struct Options {
   std::string seed = "1";
   bool json = false;
   std::string kdtree_every = "8";
+  std::string pruned_every = "1";
   long dump = -1;
 };
 
@@ -250,13 +251,14 @@ void check_output(const Case& c, const ControlOutput& out, const UnveilResult& v
   }
 }
 
-void run_law(const Case& c, long index, long kdtree_every, LawStats& st, long& kdtree_skipped) {
+void run_law(const Case& c, long index, long pruned_every, long kdtree_every, LawStats& st, long& kdtree_skipped) {
   const UnveilResult brute = unveil_velocity_brute(c.ooi, c.obstacles, c.params);
   const ControlOutput out = combine_control(c.p_r, brute, c.params);
   check_output(c, out, brute, "brute", index, st);
   const CloudExtent e = cloud_extent(c.ooi, c.obstacles);
   const TwistBound b = twist_bound(c.params, e.n, e.m, e.max_ooi_range_m, 0.0);
   for (PruneMethod method : all_prune_methods()) {
+    if (method != PruneMethod::kdtree && (pruned_every == 0 || index % pruned_every != 0)) continue;
     if (method == PruneMethod::kdtree) {
       // The kdtree method covers each ray with |p_i| / (d_c + d_0) radius searches: millions for
       // a ray of 1e6 m. It is the slowest method per cloud, so it runs on every kdtree_every-th
@@ -393,6 +395,7 @@ int run(const Options& o) {
   const long steps = parse_count(o.steps, "--steps");
   const long seed = parse_count(o.seed, "--seed");
   const long kdtree_every = parse_count(o.kdtree_every, "--kdtree-every");
+  const long pruned_every = parse_count(o.pruned_every, "--pruned-every");
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
 
@@ -423,7 +426,7 @@ int run(const Options& o) {
       d["oracle"] = vec_json(unveil_velocity_brute(c.ooi, c.obstacles, p).v_c2);
       std::cerr << d.dump() << std::endl;
     }
-    run_law(c, i, kdtree_every, law, kdtree_skipped);
+    run_law(c, i, pruned_every, kdtree_every, law, kdtree_skipped);
     if (!o.json && elapsed() - last_print > 10.0) {
       last_print = elapsed();
       std::fprintf(stderr, "unveil stress: %ld/%ld clouds, %.0f s\n", i + 1, clouds, last_print);
@@ -454,6 +457,8 @@ int run(const Options& o) {
   j["max_pruned_vs_brute"] = law.max_rel_diff;
   j["max_pruned_vs_brute_where"] = law.max_diff_where;
   j["kdtree_skipped"] = kdtree_skipped;
+  j["pruned_every"] = pruned_every;
+  j["kdtree_every"] = kdtree_every;
   j["scales"] = {{"metres", kinds[0]}, {"tiny_1e-9", kinds[1]}, {"huge_1e6", kinds[2]}, {"log_uniform", kinds[3]}};
   j["clouds_with_a_single_or_no_point_set"] = single;
   j["clouds_with_an_empty_set"] = empty;
@@ -504,6 +509,9 @@ const Registrar reg("stress",
                       sub.add_option("--seed", o->seed, "random seed (default 1)");
                       sub.add_flag("--json", o->json, "only the JSON summary on stdout (no table, no progress)");
                       sub.add_option("--dump-cloud", o->dump, "print cloud I (its points, parameters, v_c2 by method) on stderr");
+                      sub.add_option("--pruned-every", o->pruned_every,
+                                     "run the pruned brute and frustum methods on every N-th cloud, 0: never (default "
+                                     "1; the brute-force law runs on every cloud)");
                       sub.add_option("--kdtree-every", o->kdtree_every,
                                      "run the kdtree method (the slowest per cloud) on every N-th cloud, 0: never "
                                      "(default 8)");
