@@ -11,6 +11,7 @@
 #include "unveil/io/pcd.hpp"
 #include "unveil/robot/stepper.hpp"
 #include "unveil/sim/recording.hpp"
+#include "unveil/sim/vine_loop.hpp"
 
 using namespace unveil;
 using namespace unveil::sim;
@@ -174,4 +175,22 @@ TEST_CASE("vine: bad options are one-line errors", "[vine]") {
   r = test::run_unveil("replay /nonexistent/dir");
   CHECK(r.exit_code == 1);
   CHECK(r.err.find("/nonexistent/dir") != std::string::npos);
+}
+
+TEST_CASE("vine: the loop's clamp defaults are recorded, and the flags override them", "[vine]") {
+  const std::string a = test::temp_dir() + "/clamp_default", b = test::temp_dir() + "/clamp_flag";
+  auto r = test::run_unveil("vine --duration 0.2 --out '" + a + "' --no-figures --quiet");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  r = test::run_unveil("vine --duration 0.2 --out '" + b + "' --no-figures --quiet --lever-min 0.002 --r-hat-min 2e-4");
+  REQUIRE(r.exit_code == 0);
+  const Recording ra = read_recording(a), rb = read_recording(b);
+  const ControlParams lib;
+  CHECK(ra.setup.control.lever_min == sim::vine_control_params().lever_min);
+  CHECK(ra.setup.control.lever_min > lib.lever_min);  // the loop's own choice, not the library's guard
+  CHECK(ra.setup.control.r_hat_min == lib.r_hat_min);
+  CHECK(ra.setup.control.k == lib.k);  // the paper's gains
+  CHECK(rb.setup.control.lever_min == 0.002);
+  CHECK(rb.setup.control.r_hat_min == 2e-4);
+  CHECK(test::run_unveil("vine --duration 0.1 --low-pass x").exit_code == 1);
 }
