@@ -126,11 +126,14 @@ TEST_CASE("stress: 20k random degenerate clouds and 20k stepper steps stay finit
   CHECK(j["scales"]["huge_1e6"].get<long>() > 1000);
   CHECK(j["invalid_points"].get<long>() > 1000);
   CHECK(j["clouds_with_an_empty_set"].get<long>() > 1000);
-  // The worst ratio is close to 1: the random clouds reach the bound too (coincident clamped pairs).
+  // The worst ratio is 1 to rounding: the random clouds reach the bound too (coincident clamped
+  // pairs). Above 1 only by the code's cancellation in d_0^2 - (d_0 - r)^2, ~eps d_0 / r_hat_min
+  // (up to ~1e-7 for r_hat_min = 1e-9 d_0); each case was checked against its own slack.
   const auto& m = j["max_ratio"];
   for (const char* k : {"v_c2_angular", "v_c2_linear", "u_c_angular", "u_c_linear"}) {
     INFO(k);
-    CHECK(m[k].get<double>() <= 1.0 + 1e-9);
+    CHECK(m[k].get<double>() <= 1.0 + 1e-6);
+    CHECK(m[k].get<double>() >= 1.0 - 1e-6);
   }
   CHECK(m["v_c2_angular_pairs"].get<double>() > 0.5);
   const auto& s = j["stepper"];
