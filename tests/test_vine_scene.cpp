@@ -1,5 +1,6 @@
 // The mock vine scene: defaults, YAML load / save, the seeded generator, wind.
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cmath>
 
 #include "support.hpp"
@@ -120,4 +121,15 @@ TEST_CASE("wind: a deterministic sway of the leaves about their stem bases") {
   // One period later, the same pose.
   const Leaf d = leaf_at_time(l, s.wind, 1.3 + 100.0 / s.wind.frequency);
   CHECK((d.normal_world - a.normal_world).norm() < 1e-3 + 1e-6);
+}
+
+TEST_CASE("scene YAML: a berry count beyond the valid range is refused before the berries are packed") {
+  // Without approach_start the start is placed from the ROI centre, i.e. from the berry packing,
+  // whose cost grows like berries^2: the count must be checked first (tests/fuzz/findings).
+  const std::string text =
+      "stalk: {p0: [0, 0, 1.288], p1: [0.003, 0, 1.2281], radius: 0.004}\n"
+      "cluster: {top: [0.003, 0, 1.23], berries: 100000, berry_radius: 0.0001}\n";
+  const auto t0 = std::chrono::steady_clock::now();
+  CHECK_THROWS_WITH(parse_scene_yaml(text, "big.yaml"), Catch::Contains("big.yaml") && Catch::Contains("cluster.berries"));
+  CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 0.5);
 }

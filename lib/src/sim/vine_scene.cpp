@@ -601,7 +601,10 @@ VineScene parse_scene_yaml(const std::string& text, const std::string& name) {
       if (a["target"]) s.approach_start.target_world = rd.vec3(a["target"], "approach_start.target");
     }
   } else {
-    // No approach start given: 0.95 m in front (-y) of the ROI centre.
+    // No approach start given: 0.95 m in front (-y) of the ROI centre. The cluster is checked
+    // first: the berry packing behind roi_center_world() costs O(berries^2), so a count beyond the
+    // validated range is refused before it is packed.
+    if (const std::string e = s.cluster.validate("cluster"); !e.empty()) throw Error(name + ": " + e);
     s.approach_start.eye_world = s.roi_center_world() + Eigen::Vector3d(0, -0.95, 0);
   }
   const std::string err = s.validate();
