@@ -135,3 +135,19 @@ TEST_CASE("prune: a rendered vine frame, 5x undersampled and segmented", "[perce
   CHECK(out.pairs == oracle.pairs);
   CHECK((out.v_c2 - oracle.v_c2).norm() <= 1e-12 * oracle.v_c2.norm());
 }
+
+TEST_CASE("prune: a tiny r_hat_min clamp stays finite in every method", "[perception][prune]") {
+  // With r_hat_min = 1e-19 (valid: positive and below d_0), d_0^2 - (d_0 - r)^2 lost every digit
+  // to cancellation and the barrier of eq. (7) became NaN; r (2 d_0 - r) keeps it finite.
+  std::mt19937 rng(3);
+  ControlParams p;
+  p.d_c = 0.005;
+  p.r_hat_min = 1e-19;
+  REQUIRE(p.validate().empty());
+  const Points ooi = test::random_points(rng, 60, {-0.05, -0.1, 0.35}, {0.05, 0.1, 0.45});
+  const Points obs = test::random_points(rng, 3000, {-0.2, -0.2, 0.1}, {0.2, 0.2, 0.6});
+  const unveil::UnveilResult oracle = unveil::unveil_velocity_brute(ooi, obs, p);
+  REQUIRE(oracle.r_hat_clamped > 0);  // some pairs sit at the clamp
+  CHECK(oracle.v_c2.allFinite());
+  check_all(ooi, obs, p, 10);
+}

@@ -194,6 +194,7 @@ int run(const Options& o) {
     setup.camera_fps = cfg.camera_fps;
     setup.robot_period = cfg.loop.robot_period;
     setup.low_pass_pole = cfg.loop.low_pass_pole;
+    setup.low_pass_input = to_string(cfg.loop.low_pass_input);
     setup.rate = sim::to_string(cfg.rate);
     setup.controller = sim::to_string(cfg.controller);
     setup.roi_center_world = scene.roi_center_world();

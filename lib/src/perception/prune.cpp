@@ -142,7 +142,7 @@ inline void add_pair_fast(const Ray& r, double ox, double oy, double oz, const C
   acc.lever_clamped += lever < kc.lever_min ? 1 : 0;
   // eq. (7)-(8): |u| = 2 (d_0 - r) / den ln(d_0^2 / den), den = d_0^2 - (d_0 - r)^2
   const double a = kc.d_0 - rc;
-  const double den = kc.d_0 * kc.d_0 - a * a;
+  const double den = rc * (kc.d_0 + a);          // d_0^2 - (d_0 - r)^2 = r (2 d_0 - r), no cancellation
   const double c = 2.0 * a * (kc.two_log_d0 - std::log(den)) / (den * dist * std::max(lever, kc.lever_min));
   acc.sum += c * perp;
 }
@@ -175,7 +175,7 @@ void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const Co
   acc.lever_clamped += lever < params.lever_min ? 1 : 0;
   // eq. (7)-(8): |u| = 2 (d_0 - r) / den ln(d_0^2 / den), den = d_0^2 - (d_0 - r)^2
   const double d0 = params.d_0, a = d0 - rc;
-  const double den = d0 * d0 - a * a;
+  const double den = rc * (d0 + a);              // d_0^2 - (d_0 - r)^2 = r (2 d_0 - r), no cancellation
   const double c = 2.0 * a * std::log(d0 * d0 / den) / (den * dist * std::max(lever, params.lever_min));
   acc.sum += c * diff;
 }
@@ -246,8 +246,9 @@ void weights(const double* __restrict S, const double* __restrict PX, const doub
 #pragma omp simd reduction(+ : sx, sy, sz, pairs, r_cl, l_cl)
   for (int j = 0; j < n; ++j) {
     const double rh = RH[j];
-    const double a = d_0 - std::min(std::max(rh, r_hat_min), d_0);
-    const double den = d_0 * d_0 - a * a;                     // d_0^2 - (d_0 - r)^2, eq. (7)
+    const double r = std::min(std::max(rh, r_hat_min), d_0);
+    const double a = d_0 - r;
+    const double den = r * (d_0 + a);                         // d_0^2 - (d_0 - r)^2 = r (2 d_0 - r), eq. (7)
     const double lever = len - S[j];                          // |p_hat - p_i|, eq. (9)
     // |u| / (|p_hat - p_o| max(lever, lever_min)), |u| = 2 (d_0 - r) / den ln(d_0^2 / den), eq. (7)-(8)
     const double c = 2.0 * a * (two_log_d0 - std::log(den)) / (den * DIST[j] * std::max(lever, lever_min));

@@ -174,7 +174,7 @@ bool RecordingSetup::operator==(const RecordingSetup& o) const {
   return scene == o.scene && a.d_c == b.d_c && a.d_0 == b.d_0 && a.k == b.k && a.k_p == b.k_p && a.k_o == b.k_o &&
          a.roi_radius == b.roi_radius && a.r_hat_min == b.r_hat_min && a.lever_min == b.lever_min &&
          ooi_range_m == o.ooi_range_m && every == o.every && camera_fps == o.camera_fps &&
-         robot_period == o.robot_period && low_pass_pole == o.low_pass_pole && rate == o.rate &&
+         robot_period == o.robot_period && low_pass_pole == o.low_pass_pole && low_pass_input == o.low_pass_input && rate == o.rate &&
          controller == o.controller && roi_center_world == o.roi_center_world &&
          T_world_base.matrix() == o.T_world_base.matrix() && T_flange_cam.matrix() == o.T_flange_cam.matrix() &&
          frame_every == o.frame_every && joints_every == o.joints_every;
@@ -351,6 +351,7 @@ std::string summary_json(const RecordingSetup& setup, const VineSummary* s) {
   st["camera_fps"] = setup.camera_fps;
   st["robot_period"] = setup.robot_period;
   st["low_pass_pole"] = setup.low_pass_pole;
+  st["low_pass_input"] = setup.low_pass_input;
   st["rate"] = setup.rate;
   st["controller"] = setup.controller;
   st["roi_center_world"] = v3_json(setup.roi_center_world);
@@ -426,6 +427,9 @@ RecordingSetup parse_setup_json(const std::string& text, const std::string& name
     st.camera_fps = s.at("camera_fps").get<double>();
     st.robot_period = s.at("robot_period").get<double>();
     st.low_pass_pole = s.at("low_pass_pole").get<double>();
+    st.low_pass_input = s.at("low_pass_input").get<std::string>();
+    if (st.low_pass_input != "v_c2" && st.low_pass_input != "u_c")
+      throw Error(name + ": setup.low_pass_input = '" + st.low_pass_input + "': must be v_c2 or u_c");
     st.rate = s.at("rate").get<std::string>();
     st.controller = s.at("controller").get<std::string>();
     const auto& c = s.at("roi_center_world");

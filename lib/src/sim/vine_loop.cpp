@@ -82,11 +82,9 @@ PipelineResult run_vine_pipeline(const Cloud& frame, const VinePipelineParams& p
   PipelineResult out;
   // Section VI: uniform 5x undersampling, then the colour segmentation of the red stalk with its
   // 0.5 m detection range (stages.hpp), then the pruned v_c2 of eq. (5)-(11) (prune.hpp).
-  Cloud c = params.every > 1 ? undersample(frame, params.every) : drop_invalid(frame);
   SegmentParams sp;
   sp.ooi_range_m = params.ooi_range_m;
-  const Cloud labeled = segment(std::move(c), sp);
-  LabeledPoints pts = split_by_label(labeled);
+  LabeledPoints pts = classify_frame(frame, params.every, sp);  // = split_by_label(segment(undersample(...)))
   out.v2 = vine_v_c2(pts.ooi, pts.obstacles, params.control, params.threads);
   out.ooi = std::move(pts.ooi);
   out.obstacles = std::move(pts.obstacles);

@@ -80,6 +80,7 @@ struct RecordingSetup {
   double ooi_range_m = 0.5;
   int every = 5;                  ///< undersampling already applied to the recorded frames
   double camera_fps = 15.0, robot_period = 0.002, low_pass_pole = -2.5;
+  std::string low_pass_input = "v_c2";  ///< what the low-pass smooths: "v_c2" or "u_c" (two_rate_loop.hpp)
   std::string rate = "paper", controller = "paper";
   Eigen::Vector3d roi_center_world = Eigen::Vector3d::Zero();
   Eigen::Isometry3d T_world_base = Eigen::Isometry3d::Identity();
