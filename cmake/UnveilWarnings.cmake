@@ -4,6 +4,8 @@ function(unveil_set_options target)
   if(UNVEIL_SANITIZE)
     target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer
                                              -fno-sanitize-recover=undefined)
-    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+    # PUBLIC: whatever links a sanitized libunveil (the installed package's consumers too) needs
+    # the sanitizer runtimes linked first, or ASan aborts at start ("runtime does not come first").
+    target_link_options(${target} PUBLIC -fsanitize=address,undefined)
   endif()
 endfunction()
