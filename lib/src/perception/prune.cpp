@@ -184,53 +184,66 @@ void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const Co
 /// Per-thread scratch of the frustum kernel: the candidates of one ray that pass the cheap
 /// pre-test, structure of arrays, evaluated together (vectorised sqrt, log and division).
 struct Batch {
-  std::vector<double> s, px, py, pz, dsq, dist, r_hat, c;
+  std::vector<double> s, px, py, pz, dsq, kp, dist, r_hat, c;  ///< kp: 1 if the pre-test passed, else 0
   std::vector<std::uint32_t> at;  ///< index into the binned obstacle arrays
   std::size_t cap = 0;
   void ensure(std::size_t n) {
     if (n <= cap) return;
     cap = std::max<std::size_t>(n, 2 * cap + 256);
-    for (auto* v : {&s, &px, &py, &pz, &dsq, &dist, &r_hat, &c}) v->resize(cap);
+    for (auto* v : {&s, &px, &py, &pz, &dsq, &kp, &dist, &r_hat, &c}) v->resize(cap);
     at.resize(cap);
   }
 };
 
-/// Phase A, branch-free: appends the obstacles [b, e) of the SoA arrays whose projection lies in
-/// (0, |p_i|) and whose squared distance to the ray is below reach^2 (a superset of the pairs of
-/// eq. (9), decided on the same arithmetic as add_pair_fast). Returns the new batch size.
-inline std::size_t gather(const Ray& r, const double* sx, const double* sy, const double* sz, std::uint32_t b,
-                          std::uint32_t e, double reach_sq, Batch& buf, std::size_t k) {
-  buf.ensure(k + (e - b));
-  const double dx = r.d.x(), dy = r.d.y(), dz = r.d.z(), len = r.len;
-  double *S = buf.s.data(), *PX = buf.px.data(), *PY = buf.py.data(), *PZ = buf.pz.data(), *DQ = buf.dsq.data();
-  std::uint32_t* AT = buf.at.data();
-  for (std::uint32_t t = b; t < e; ++t) {
-    const double ox = sx[t], oy = sy[t], oz = sz[t];
-    const double sp = dx * ox + dy * oy + dz * oz;           // d'p_o, as Eigen's dot
-    const double qx = sp * dx - ox, qy = sp * dy - oy, qz = sp * dz - oz;  // p_hat - p_o, eq. (5)
+/// Phase A (vectorised): for the obstacles of one grid row, the pre-test of eq. (9)'s pairs: the
+/// projection s = d'p_o within (0, |p_i|) and the squared distance to the ray below reach^2 (a
+/// superset of the pairs, decided on the same arithmetic as add_pair_fast), as a 1/0 flag KP, with
+/// s and p_hat - p_o of eq. (5) for every candidate. No compaction: the flag masks the later passes.
+UNVEIL_SIMD_CLONES
+void pretest(const double* __restrict ox, const double* __restrict oy, const double* __restrict oz, int n, double dx,
+             double dy, double dz, double len, double reach_sq, double* __restrict S, double* __restrict PX,
+             double* __restrict PY, double* __restrict PZ, double* __restrict DQ, double* __restrict KP) {
+#pragma omp simd
+  for (int j = 0; j < n; ++j) {
+    const double sp = dx * ox[j] + dy * oy[j] + dz * oz[j];  // d'p_o, as Eigen's dot
+    const double qx = sp * dx - ox[j], qy = sp * dy - oy[j], qz = sp * dz - oz[j];  // p_hat - p_o, eq. (5)
     const double dq = qx * qx + qy * qy + qz * qz;           // squared distance to the ray
-    S[k] = sp; PX[k] = qx; PY[k] = qy; PZ[k] = qz; DQ[k] = dq; AT[k] = t;
-    k += static_cast<std::size_t>((sp > 0.0) & (sp < len) & (dq < reach_sq));
+    S[j] = sp; PX[j] = qx; PY[j] = qy; PZ[j] = qz; DQ[j] = dq;
+    KP[j] = (sp > 0.0 && sp < len && dq < reach_sq) ? 1.0 : 0.0;
   }
-  return k;
 }
 
-/// Phase B1 (vectorised): distance to the ray and r_hat, eq. (6); returns how many decisions
-/// rounding could flip (r_hat within `band` of d_0 or r_hat_min, s within 1e-12 |p_i| of 0 or
-/// |p_i|, an obstacle on the ray), which evaluate() redoes with pair_terms()' arithmetic.
+/// Appends the obstacles [b, e) of the SoA arrays to the batch. Returns the new batch size.
+inline std::size_t gather(const Ray& r, const double* sx, const double* sy, const double* sz, std::uint32_t b,
+                          std::uint32_t e, double reach_sq, Batch& buf, std::size_t k) {
+  const std::size_t n = e - b;
+  buf.ensure(k + n);
+  pretest(sx + b, sy + b, sz + b, static_cast<int>(n), r.d.x(), r.d.y(), r.d.z(), r.len, reach_sq, buf.s.data() + k,
+          buf.px.data() + k, buf.py.data() + k, buf.pz.data() + k, buf.dsq.data() + k, buf.kp.data() + k);
+  std::uint32_t* AT = buf.at.data() + k;
+  for (std::size_t j = 0; j < n; ++j) AT[j] = b + static_cast<std::uint32_t>(j);
+  return k + n;
+}
+
+/// Phase B1 (vectorised): distance to the ray and r_hat, eq. (6), for the flagged candidates
+/// (the others get r_hat = +inf, so c = 0 below); returns how many decisions rounding could flip
+/// (r_hat within `band` of d_0 or r_hat_min, s within 1e-12 |p_i| of 0 or |p_i|, an obstacle on
+/// the ray), which evaluate() redoes with pair_terms()' arithmetic.
 UNVEIL_SIMD_CLONES
-int distances(const double* __restrict S, const double* __restrict DQ, double* __restrict DIST,
-              double* __restrict RH, int n, double len, double d_c, double d_0, double r_hat_min, double band) {
-  const double eps_s = 1e-12 * len;
+int distances(const double* __restrict S, const double* __restrict DQ, const double* __restrict KP,
+              double* __restrict DIST, double* __restrict RH, int n, double len, double d_c, double d_0,
+              double r_hat_min, double band) {
+  const double eps_s = 1e-12 * len, inf = std::numeric_limits<double>::infinity();
   int border = 0;
 #pragma omp simd reduction(+ : border)
   for (int j = 0; j < n; ++j) {
     const double dist = std::sqrt(DQ[j]);
     const double rh = dist - d_c;
-    DIST[j] = dist;
-    RH[j] = rh;
-    border += (std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band) | (S[j] <= eps_s) |
-              (S[j] >= len - eps_s);
+    const bool keep = KP[j] != 0.0;
+    DIST[j] = keep ? dist : 1.0;
+    RH[j] = keep ? rh : inf;
+    border += keep & ((std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band) |
+                      (S[j] <= eps_s) | (S[j] >= len - eps_s));
   }
   return border;
 }
@@ -271,11 +284,12 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   const int n = static_cast<int>(k);
   double *S = buf.s.data(), *DIST = buf.dist.data(), *RH = buf.r_hat.data();
   const double len = r.len, eps_s = 1e-12 * len;
-  if (distances(S, buf.dsq.data(), DIST, RH, n, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.band) > 0) {
+  if (distances(S, buf.dsq.data(), buf.kp.data(), DIST, RH, n, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.band) > 0) {
     for (int j = 0; j < n; ++j) {
       const double rh = RH[j], dist = DIST[j];
-      const bool border = std::abs(rh - kc.d_0) <= kc.band || std::abs(rh - kc.r_hat_min) <= kc.band ||
-                          dist <= kc.band || S[j] <= eps_s || S[j] >= len - eps_s;
+      const bool border = buf.kp[static_cast<std::size_t>(j)] != 0.0 && std::isfinite(rh) &&
+                          (std::abs(rh - kc.d_0) <= kc.band || std::abs(rh - kc.r_hat_min) <= kc.band ||
+                           dist <= kc.band || S[j] <= eps_s || S[j] >= len - eps_s);
       if (!border) continue;
       const std::uint32_t t = buf.at[static_cast<std::size_t>(j)];
       const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
@@ -293,6 +307,45 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   acc.pairs += static_cast<std::size_t>(counts[0]);
   acc.r_hat_clamped += static_cast<std::size_t>(counts[1]);
   acc.lever_clamped += static_cast<std::size_t>(counts[2]);
+}
+
+/// The number of points is_valid_point() accepts (finite, not exactly (0,0,0)), vectorised:
+/// x * 0 is 0 exactly for finite x and NaN for inf or NaN.
+UNVEIL_SIMD_CLONES
+long count_valid_raw(const double* __restrict xyz, long n) {
+  long valid = 0;
+#pragma omp simd reduction(+ : valid)
+  for (long j = 0; j < n; ++j) {
+    const double x = xyz[3 * j], y = xyz[3 * j + 1], z = xyz[3 * j + 2];
+    const bool finite = (x * 0.0 + y * 0.0 + z * 0.0) == 0.0;
+    const bool origin = (x == 0.0) & (y == 0.0) & (z == 0.0);
+    valid += finite & !origin;
+  }
+  return valid;
+}
+std::size_t count_valid(const Points& pts) {
+  static_assert(sizeof(Eigen::Vector3d) == 3 * sizeof(double), "Vector3d is three packed doubles");
+  return pts.empty() ? 0 : static_cast<std::size_t>(count_valid_raw(pts.front().data(), static_cast<long>(pts.size())));
+}
+
+/// The frustum cull (vectorised): 1 for the valid obstacles within the rays' depth range
+/// (z_lo, z_hi) whose same-depth lateral offset from some line of the rays' image bounding box
+/// [amin, amax] x [bmin, bmax] is within `lateral`. x - a z is linear in a, so its range over
+/// [amin, amax] is spanned by the two ends (valid for any sign of z).
+UNVEIL_SIMD_CLONES
+void cull_flags(const double* __restrict xyz, long n, double amin, double amax, double bmin, double bmax,
+                double lateral, double z_lo, double z_hi, std::uint8_t* __restrict flag) {
+#pragma omp simd
+  for (long j = 0; j < n; ++j) {
+    const double x = xyz[3 * j], y = xyz[3 * j + 1], z = xyz[3 * j + 2];
+    const double x1 = x - amin * z, x2 = x - amax * z, y1 = y - bmin * z, y2 = y - bmax * z;
+    const bool depth = (z > z_lo) & (z < z_hi);  // also false for NaN
+    const bool lat = (std::min(x1, x2) <= lateral) & (std::max(x1, x2) >= -lateral) & (std::min(y1, y2) <= lateral) &
+                     (std::max(y1, y2) >= -lateral);
+    const bool finite = (x * 0.0 + y * 0.0 + z * 0.0) == 0.0;
+    const bool origin = (x == 0.0) & (y == 0.0) & (z == 0.0);
+    flag[j] = static_cast<std::uint8_t>(depth & lat & finite & !origin);
+  }
 }
 
 int resolve_threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
@@ -454,28 +507,17 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
   std::vector<std::uint32_t> kept;
   if (!regular.empty()) {
     const long mo = static_cast<long>(obs.size());
-    std::vector<std::vector<std::uint32_t>> part(threads);
-#pragma omp parallel num_threads(threads)
-    {
-      auto& mine = part[omp_get_thread_num()];
-#pragma omp for schedule(dynamic, 8192)
-      for (long j = 0; j < mo; ++j) {
-        const Eigen::Vector3d& p = obs[j];
-        const double z = p.z();
-        if (!(z > -reach && z < z_end_max)) continue;  // also drops NaN
-        const double x1 = p.x() - amin * z, x2 = p.x() - amax * z;
-        if (std::min(x1, x2) > lateral_max || std::max(x1, x2) < -lateral_max) continue;
-        const double y1 = p.y() - bmin * z, y2 = p.y() - bmax * z;
-        if (std::min(y1, y2) > lateral_max || std::max(y1, y2) < -lateral_max) continue;
-        if (!is_valid_point(p)) continue;
-        mine.push_back(static_cast<std::uint32_t>(j));
-      }
+    std::vector<std::uint8_t> flag(static_cast<std::size_t>(mo));
+    constexpr long kBlock = 8192;
+    const long blocks = (mo + kBlock - 1) / kBlock;
+#pragma omp parallel for schedule(static) num_threads(threads)
+    for (long q = 0; q < blocks; ++q) {
+      const long j0 = q * kBlock, len = std::min(kBlock, mo - j0);
+      cull_flags(obs[static_cast<std::size_t>(j0)].data(), len, amin, amax, bmin, bmax, lateral_max, -reach, z_end_max,
+                 flag.data() + j0);
     }
-    std::size_t total = 0;
-    for (const auto& v : part) total += v.size();
-    kept.reserve(total);
-    for (const auto& v : part) kept.insert(kept.end(), v.begin(), v.end());
-    std::sort(kept.begin(), kept.end());  // ascending j (a dynamic schedule mixes the chunks)
+    for (long j = 0; j < mo; ++j)
+      if (flag[static_cast<std::size_t>(j)]) kept.push_back(static_cast<std::uint32_t>(j));  // ascending j
   }
 
   // Near obstacles (depth < kNearZ): no useful image window; every regular ray tests them.
@@ -624,8 +666,7 @@ UnveilResult unveil_velocity_pruned(const Points& ooi, const Points& obstacles, 
     r.d = p / r.len;
     rays.push_back(r);
   }
-  std::size_t m = 0;
-  for (const Eigen::Vector3d& p : obstacles) m += is_valid_point(p) ? 1 : 0;
+  const std::size_t m = count_valid(obstacles);
   switch (method) {
     case PruneMethod::brute: return run_brute(rays, obstacles, m, params, threads);
     case PruneMethod::kdtree: return run_kdtree(rays, obstacles, m, params, threads);
