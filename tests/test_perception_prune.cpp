@@ -151,3 +151,27 @@ TEST_CASE("prune: a tiny r_hat_min clamp stays finite in every method", "[percep
   CHECK(oracle.v_c2.allFinite());
   check_all(ooi, obs, p, 10);
 }
+
+TEST_CASE("prune: obstacles at the ends of the segment decide like the oracle", "[perception][prune]") {
+  // An obstacle exactly at p_i (or at the camera end) puts s = d'p_o at |p_i| (or 0) up to rounding:
+  // eq. (9)'s (0, |p_i|) is then decided by the last bit, which a vectorised dot product may round
+  // differently; the pruned methods must still find exactly the oracle's pairs.
+  std::mt19937 rng(11);
+  ControlParams p;
+  p.d_c = 2e-4;
+  p.d_0 = 0.006;
+  for (int trial = 0; trial < 40; ++trial) {
+    const Points ooi = test::random_points(rng, 1, {-0.3, -0.3, 0.2}, {0.3, 0.3, 1.5});
+    Points obs = ooi;                                          // coincident with p_i
+    obs.push_back(ooi[0] * 1e-13);                             // next to the camera, on the ray
+    obs.push_back(ooi[0] * (1.0 - 1e-16));
+    const unveil::UnveilResult oracle = unveil::unveil_velocity_brute(ooi, obs, p);
+    for (PruneMethod m : unveil::all_prune_methods()) {
+      INFO("trial " << trial << ", method " << unveil::to_string(m));
+      const unveil::UnveilResult r = unveil::unveil_velocity_pruned(ooi, obs, p, m, 1);
+      CHECK(r.pairs == oracle.pairs);
+      CHECK(r.lever_clamped == oracle.lever_clamped);
+      CHECK((r.v_c2 - oracle.v_c2).norm() <= 1e-12 * oracle.v_c2.norm());
+    }
+  }
+}

@@ -197,8 +197,9 @@ struct Batch {
 
 /// Phase A (vectorised): for the obstacles of one grid row, the pre-test of eq. (9)'s pairs: the
 /// projection s = d'p_o within (0, |p_i|) and the squared distance to the ray below reach^2 (a
-/// superset of the pairs, decided on the same arithmetic as add_pair_fast), as a 1/0 flag KP, with
-/// s and p_hat - p_o of eq. (5) for every candidate. No compaction: the flag masks the later passes.
+/// superset of the pairs), as a flag KP (0 out, 1 in, 2 too close to an end of the segment to
+/// decide here), with s and p_hat - p_o of eq. (5) for every candidate. No compaction: the flag
+/// masks the later passes.
 UNVEIL_SIMD_CLONES
 void pretest(const double* __restrict ox, const double* __restrict oy, const double* __restrict oz, int n, double dx,
              double dy, double dz, double len, double reach_sq, double* __restrict S, double* __restrict PX,
@@ -209,7 +210,12 @@ void pretest(const double* __restrict ox, const double* __restrict oy, const dou
     const double qx = sp * dx - ox[j], qy = sp * dy - oy[j], qz = sp * dz - oz[j];  // p_hat - p_o, eq. (5)
     const double dq = qx * qx + qy * qy + qz * qz;           // squared distance to the ray
     S[j] = sp; PX[j] = qx; PY[j] = qy; PZ[j] = qz; DQ[j] = dq;
-    KP[j] = (sp > 0.0 && sp < len && dq < reach_sq) ? 1.0 : 0.0;
+    // s decides eq. (9)'s (0, |p_i|) only where rounding cannot: this loop's dot product may round
+    // differently from pair_terms' (vector code, contracted multiply-adds), so a projection within
+    // e of 0 or |p_i| is flagged 2 and redone with pair_terms' own arithmetic.
+    const double e = 1e-12 * (len + std::abs(ox[j]) + std::abs(oy[j]) + std::abs(oz[j]));
+    const bool inside = (sp > e) & (sp < len - e), edge = (sp > -e) & (sp < len + e);
+    KP[j] = dq < reach_sq ? (inside ? 1.0 : (edge ? 2.0 : 0.0)) : 0.0;
   }
 }
 
@@ -233,7 +239,7 @@ UNVEIL_SIMD_CLONES
 int distances(const double* __restrict S, const double* __restrict DQ, const double* __restrict KP,
               double* __restrict DIST, double* __restrict RH, int n, double len, double d_c, double d_0,
               double r_hat_min, double band) {
-  const double eps_s = 1e-12 * len, inf = std::numeric_limits<double>::infinity();
+  const double inf = std::numeric_limits<double>::infinity();
   int border = 0;
 #pragma omp simd reduction(+ : border)
   for (int j = 0; j < n; ++j) {
@@ -242,8 +248,8 @@ int distances(const double* __restrict S, const double* __restrict DQ, const dou
     const bool keep = KP[j] != 0.0;
     DIST[j] = keep ? dist : 1.0;
     RH[j] = keep ? rh : inf;
-    border += keep & ((std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band) |
-                      (S[j] <= eps_s) | (S[j] >= len - eps_s));
+    border += (KP[j] == 2.0) |
+              (keep & ((std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band)));
   }
   return border;
 }
@@ -283,13 +289,13 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   if (k == 0) return;
   const int n = static_cast<int>(k);
   double *S = buf.s.data(), *DIST = buf.dist.data(), *RH = buf.r_hat.data();
-  const double len = r.len, eps_s = 1e-12 * len;
+  const double len = r.len;
   if (distances(S, buf.dsq.data(), buf.kp.data(), DIST, RH, n, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.band) > 0) {
     for (int j = 0; j < n; ++j) {
       const double rh = RH[j], dist = DIST[j];
-      const bool border = buf.kp[static_cast<std::size_t>(j)] != 0.0 && std::isfinite(rh) &&
-                          (std::abs(rh - kc.d_0) <= kc.band || std::abs(rh - kc.r_hat_min) <= kc.band ||
-                           dist <= kc.band || S[j] <= eps_s || S[j] >= len - eps_s);
+      const double kp = buf.kp[static_cast<std::size_t>(j)];
+      const bool border = kp == 2.0 || (kp == 1.0 && (std::abs(rh - kc.d_0) <= kc.band ||
+                                                      std::abs(rh - kc.r_hat_min) <= kc.band || dist <= kc.band));
       if (!border) continue;
       const std::uint32_t t = buf.at[static_cast<std::size_t>(j)];
       const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
