@@ -101,11 +101,12 @@ struct FactoredAcc {
 
 /// Constants of the fast path of the kernel.
 struct KernelConsts {
-  double reach_sq;       ///< (d_c + d_0)^2, padded: squared-distance pre-test
+  double reach, reach_sq;  ///< d_c + d_0 and its square, padded: the distance pre-test
   double band;           ///< |approximate - exact| distance bound; decisions this close are redone exactly
   double d_c, d_0, r_hat_min, lever_min, two_log_d0;
   explicit KernelConsts(const ControlParams& p) {
     const double reach = reach_distance(p);
+    this->reach = reach;
     reach_sq = reach * reach;
     band = 1e-9 * (p.d_c + p.d_0) + 1e-12;
     d_c = p.d_c; d_0 = p.d_0; r_hat_min = p.r_hat_min; lever_min = p.lever_min;
@@ -202,7 +203,7 @@ struct Batch {
 /// masks the later passes.
 UNVEIL_SIMD_CLONES
 void pretest(const double* __restrict ox, const double* __restrict oy, const double* __restrict oz, int n, double dx,
-             double dy, double dz, double len, double reach_sq, double* __restrict S, double* __restrict PX,
+             double dy, double dz, double len, double reach, double reach_sq, double* __restrict S, double* __restrict PX,
              double* __restrict PY, double* __restrict PZ, double* __restrict DQ, double* __restrict KP) {
 #pragma omp simd
   for (int j = 0; j < n; ++j) {
@@ -213,18 +214,22 @@ void pretest(const double* __restrict ox, const double* __restrict oy, const dou
     // s decides eq. (9)'s (0, |p_i|) only where rounding cannot: this loop's dot product may round
     // differently from pair_terms' (vector code, contracted multiply-adds), so a projection within
     // e of 0 or |p_i| is flagged 2 and redone with pair_terms' own arithmetic.
-    const double e = 1e-12 * (len + std::abs(ox[j]) + std::abs(oy[j]) + std::abs(oz[j]));
-    const bool inside = (sp > e) & (sp < len - e), edge = (sp > -e) & (sp < len + e);
-    KP[j] = dq < reach_sq ? (inside ? 1.0 : (edge ? 2.0 : 0.0)) : 0.0;
+    // The dot product's rounding is below ~3 eps |p_o|, and |p_o| <= |s| + reach when dq < reach^2.
+    const double e = 1e-12 * (len + std::abs(sp) + reach);
+    const double near = dq < reach_sq ? 1.0 : 0.0;
+    const double in_range = (sp > -e) & (sp < len + e) ? 1.0 : 0.0;
+    const double at_end = (sp <= e) | (sp >= len - e) ? 1.0 : 0.0;
+    KP[j] = near * in_range * (1.0 + at_end);
   }
 }
 
 /// Appends the obstacles [b, e) of the SoA arrays to the batch. Returns the new batch size.
 inline std::size_t gather(const Ray& r, const double* sx, const double* sy, const double* sz, std::uint32_t b,
-                          std::uint32_t e, double reach_sq, Batch& buf, std::size_t k) {
+                          std::uint32_t e, const KernelConsts& kc, Batch& buf, std::size_t k) {
   const std::size_t n = e - b;
   buf.ensure(k + n);
-  pretest(sx + b, sy + b, sz + b, static_cast<int>(n), r.d.x(), r.d.y(), r.d.z(), r.len, reach_sq, buf.s.data() + k,
+  pretest(sx + b, sy + b, sz + b, static_cast<int>(n), r.d.x(), r.d.y(), r.d.z(), r.len, kc.reach, kc.reach_sq,
+          buf.s.data() + k,
           buf.px.data() + k, buf.py.data() + k, buf.pz.data() + k, buf.dsq.data() + k, buf.kp.data() + k);
   std::uint32_t* AT = buf.at.data() + k;
   for (std::size_t j = 0; j < n; ++j) AT[j] = b + static_cast<std::uint32_t>(j);
@@ -633,7 +638,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
           const std::size_t row = L.base + cy * L.nx;
           const std::uint32_t b = cell_start[row + rx0], e = cell_start[row + rx1 + 1];
           tested += e - b;
-          k = gather(r, sx.data(), sy.data(), sz.data(), b, e, kc.reach_sq, buf, k);
+          k = gather(r, sx.data(), sy.data(), sz.data(), b, e, kc, buf, k);
         }
       }
       evaluate(r, sx.data(), sy.data(), sz.data(), params, kc, buf, k, a);
