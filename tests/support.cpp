@@ -39,6 +39,15 @@ std::string temp_dir() {
 
 std::string read_file(const std::string& path) { return slurp(path); }
 
+std::vector<nlohmann::json> json_lines(const std::string& text) {
+  std::vector<nlohmann::json> v;
+  std::istringstream is(text);
+  std::string line;
+  while (std::getline(is, line))
+    if (!line.empty()) v.push_back(nlohmann::json::parse(line));
+  return v;
+}
+
 std::string source_path(const std::string& relative) { return std::string(UNVEIL_SOURCE_DIR) + "/" + relative; }
 
 void write_text(const std::string& path, const std::string& text) {

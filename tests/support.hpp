@@ -1,8 +1,10 @@
 // Helpers shared by the tests: running the unveil tool, temporary files, random clouds.
 #pragma once
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "unveil/control/types.hpp"
 
@@ -24,6 +26,8 @@ std::string temp_dir();
 std::string source_path(const std::string& relative);
 void write_text(const std::string& path, const std::string& text);
 std::string read_file(const std::string& path);
+/// One JSON value per non-empty line of `text` (the tools' JSON-lines output).
+std::vector<nlohmann::json> json_lines(const std::string& text);
 
 /// Random points uniform in a box.
 unveil::Points random_points(std::mt19937& rng, std::size_t n, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);

@@ -19,15 +19,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<nlohmann::json> json_lines(const std::string& out) {
-  std::vector<nlohmann::json> v;
-  std::istringstream is(out);
-  std::string line;
-  while (std::getline(is, line))
-    if (!line.empty()) v.push_back(nlohmann::json::parse(line));
-  return v;
-}
-
 Twist twist_of(const nlohmann::json& a) {
   Twist t;
   for (int i = 0; i < 6; ++i) t(i) = a.at(static_cast<std::size_t>(i)).get<double>();
@@ -42,7 +33,7 @@ double rel_diff(const Twist& a, const Twist& b) {
 // Replay output without the wall-time field, which differs between runs.
 std::string without_ms(const std::string& out) {
   std::string s;
-  for (auto j : json_lines(out)) {
+  for (auto j : test::json_lines(out)) {
     j.erase("ms");
     s += j.dump() + "\n";
   }
@@ -52,7 +43,7 @@ std::string without_ms(const std::string& out) {
 // Every replayed frame against the live loop's own log: v_c2 from frames.csv, v_c1 from twists.csv.
 void check_replay_matches(const std::string& dir, const std::string& replay_out) {
   const Recording rec = read_recording(dir);
-  const auto lines = json_lines(replay_out);
+  const auto lines = test::json_lines(replay_out);
   std::size_t recorded = 0, with_ooi = 0;
   for (const auto& f : rec.frames) recorded += f.file.empty() ? 0 : 1;
   REQUIRE(lines.size() == recorded);
@@ -127,7 +118,7 @@ TEST_CASE("replay: a corrupt and a missing frame are reported by name and skippe
   CHECK(r.err.find(files[1]) != std::string::npos);
   CHECK(r.err.find(files[2]) != std::string::npos);
   CHECK(r.err.find("2 of " + std::to_string(files.size()) + " frames failed") != std::string::npos);
-  const auto lines = json_lines(r.out);
+  const auto lines = test::json_lines(r.out);
   CHECK(lines.size() == files.size() - 2);  // the rest still processed, in order
   for (std::size_t k = 1; k < lines.size(); ++k) CHECK(lines[k].at("frame").get<int>() > lines[k - 1].at("frame").get<int>());
 }

@@ -29,15 +29,6 @@ long complete_lines(const std::string& path) {
   return static_cast<long>(std::count(t.begin(), t.end(), '\n'));
 }
 
-std::vector<nlohmann::json> json_lines(const std::string& out) {
-  std::vector<nlohmann::json> v;
-  std::istringstream is(out);
-  std::string line;
-  while (std::getline(is, line))
-    if (!line.empty()) v.push_back(nlohmann::json::parse(line));
-  return v;
-}
-
 /// Starts `unveil ARGS...` as a child with stdout and stderr to files; returns its pid.
 pid_t spawn_unveil(const std::vector<std::string>& args, const std::string& log) {
   const pid_t pid = ::fork();
@@ -115,7 +106,7 @@ TEST_CASE("kill safety: vine --out killed mid-run leaves every reported frame co
   INFO(rp.err);
   REQUIRE(rp.exit_code == 0);
   CHECK(rp.err.find("did not finish") != std::string::npos);
-  const auto lines = json_lines(rp.out);
+  const auto lines = test::json_lines(rp.out);
   REQUIRE(lines.size() == rec.frames.size());
   for (std::size_t k = 0; k < lines.size(); ++k) {
     CHECK(lines[k].at("frame").get<int>() == rec.frames[k].index);
@@ -191,6 +182,6 @@ TEST_CASE("kill safety: vine --out refuses a non-empty directory unless --force,
   CHECK_FALSE(fs::exists(dir + "/frames/000099.pcd"));
   const auto rp = test::run_unveil("replay '" + dir + "'");
   CHECK(rp.exit_code == 0);
-  CHECK(json_lines(rp.out).size() == 3);
+  CHECK(test::json_lines(rp.out).size() == 3);
   CHECK(rp.err.find("did not finish") == std::string::npos);
 }
