@@ -133,3 +133,22 @@ TEST_CASE("scene YAML: a berry count beyond the valid range is refused before th
   CHECK_THROWS_WITH(parse_scene_yaml(text, "big.yaml"), Catch::Contains("big.yaml") && Catch::Contains("cluster.berries"));
   CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 0.5);
 }
+
+TEST_CASE("scene YAML: errors quoting user text stay on one line", "[sim][vine]") {
+  // The fuzzers' reproducer (a control byte in a key) and hand-made keys and values with newlines.
+  const std::string texts[] = {test::read_file(test::source_path("tests/fuzz/regressions/scene_yaml_newline_in_error.yaml")),
+                               "cluster:\n  \"ber\\nries\": 3\n", "cluster:\n  berries: \"3\\n4\"\n",
+                               "roi_radius: \"0.4\\n\\u0001\"\n"};
+  for (const std::string& text : texts) {
+    std::string message;
+    try {
+      unveil::sim::parse_scene_yaml(text, "s.yaml");
+    } catch (const unveil::Error& e) {
+      message = e.what();
+    }
+    INFO(message);
+    REQUIRE(!message.empty());
+    CHECK(message.rfind("s.yaml: ", 0) == 0);
+    CHECK(message.find('\n') == std::string::npos);
+  }
+}

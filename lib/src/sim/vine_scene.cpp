@@ -443,7 +443,7 @@ class Reader {
  public:
   explicit Reader(std::string name) : name_(std::move(name)) {}
   [[noreturn]] void fail(const std::string& key, const std::string& what) const {
-    throw Error(name_ + ": " + key + ": " + what);
+    throw Error(name_ + ": " + quote_for_message(key) + ": " + what);  // keys are user text: one line
   }
   void keys(const YAML::Node& map, const std::string& key, std::initializer_list<const char*> allowed) const {
     if (!map.IsMap()) fail(key, "expected a mapping");
@@ -467,12 +467,12 @@ class Reader {
       if (!std::isfinite(v)) fail(key, "must be finite");
       return v;
     } catch (const YAML::Exception&) {
-      fail(key, "'" + n.Scalar() + "' is not a number");
+      fail(key, "'" + quote_for_message(n.Scalar()) + "' is not a number");
     }
   }
   long integer(const YAML::Node& n, const std::string& key) const {
     const double v = number(n, key);
-    if (v != std::floor(v) || std::abs(v) > 9e15) fail(key, "'" + n.Scalar() + "' is not an integer");
+    if (v != std::floor(v) || std::abs(v) > 9e15) fail(key, "'" + quote_for_message(n.Scalar()) + "' is not an integer");
     return static_cast<long>(v);
   }
   Eigen::Vector3d vec3(const YAML::Node& n, const std::string& key) const {
@@ -523,7 +523,7 @@ VineScene parse_scene_yaml(const std::string& text, const std::string& name) {
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw Error(name + ": malformed YAML: " + e.msg);
+    throw Error(name + ": malformed YAML: " + quote_for_message(e.msg));
   }
   const Reader rd(name);
   if (!root.IsMap()) throw Error(name + ": expected a mapping (canes, wires, stalk, cluster, leaves, wind, roi_radius, approach_start)");
