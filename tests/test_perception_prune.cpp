@@ -1,6 +1,7 @@
 // Every pruning method against the brute-force oracle unveil_velocity_brute() (eq. (10)-(11) over
 // all n m pairs): the same n, m, pair count and clamp counts, v_c2 within 1e-12 relative.
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -174,4 +175,22 @@ TEST_CASE("prune: obstacles at the ends of the segment decide like the oracle", 
       CHECK((r.v_c2 - oracle.v_c2).norm() <= 1e-12 * oracle.v_c2.norm());
     }
   }
+}
+
+TEST_CASE("prune: a ray far longer than the barrier's reach does not run a search per ball", "[perception][prune]") {
+  // |p_i| = 1e6 m against d_c + d_0 = 11 mm would cover the segment with ~1e8 KD-tree balls; with
+  // fewer obstacles than balls the kdtree method tests every obstacle instead.
+  ControlParams p;
+  const Points ooi = {Eigen::Vector3d(1e5, -2e5, 9.7e5)};
+  const Eigen::Vector3d d = ooi[0].normalized();
+  Points obs;
+  for (int j = 1; j <= 50; ++j) obs.push_back(d * (2e4 * j) + Eigen::Vector3d(0.0, 0.004 * (j % 3), 0.0));
+  const auto t0 = std::chrono::steady_clock::now();
+  const unveil::UnveilResult r = unveil::unveil_velocity_pruned(ooi, obs, p, PruneMethod::kdtree, 1);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  CHECK(s < 2.0);
+  const unveil::UnveilResult oracle = unveil::unveil_velocity_brute(ooi, obs, p);
+  CHECK(oracle.pairs > 0);
+  CHECK(r.pairs == oracle.pairs);
+  CHECK((r.v_c2 - oracle.v_c2).norm() <= 1e-12 * oracle.v_c2.norm());
 }

@@ -432,7 +432,10 @@ UnveilResult run_kdtree(const std::vector<Ray>& rays, const Points& obs, std::si
       const double radius = std::sqrt(reach_sq + 0.25 * h * h) * (1.0 + 1e-5) + 1e-5 * (1.0 + r.len);
       cand.clear();
       const std::uint32_t tag = static_cast<std::uint32_t>(i) + 1;
-      for (std::size_t k = 0; k < K; ++k) {
+      // A ray so long that its balls outnumber the obstacles (huge coordinates): test them all.
+      if (K > cloud->points.size())
+        for (std::size_t t = 0; t < cloud->points.size(); ++t) cand.push_back(static_cast<std::uint32_t>(t));
+      for (std::size_t k = 0; k < K && K <= cloud->points.size(); ++k) {
         const Eigen::Vector3d c = ((static_cast<double>(k) + 0.5) * h) * r.d;
         const pcl::PointXYZ q(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
         tree.radiusSearch(q, radius, idx, dist_sq);
