@@ -42,12 +42,7 @@ struct Options {
   bool clamps = false;
 };
 
-long parse_count(const std::string& text, const std::string& what, long lo) {
-  const double v = parse_number(text, what);
-  if (v != std::floor(v) || v < static_cast<double>(lo) || v > 1e9)
-    throw Error(what + ": '" + text + "' must be an integer >= " + std::to_string(lo));
-  return static_cast<long>(v);
-}
+long parse_count(const std::string& text, const std::string& what, long lo) { return parse_integer(text, what, lo, 1e9); }
 
 struct Outcome {
   bool ok = false;

@@ -51,11 +51,7 @@ struct Options {
   long dump = -1;
 };
 
-long parse_count(const std::string& text, const std::string& what) {
-  const double v = parse_number(text, what);
-  if (v != std::floor(v) || v < 0 || v > 1e12) throw Error(what + ": '" + text + "' must be an integer >= 0");
-  return static_cast<long>(v);
-}
+long parse_count(const std::string& text, const std::string& what) { return parse_integer(text, what, 0, 1e12); }
 
 using Rng = std::mt19937_64;
 

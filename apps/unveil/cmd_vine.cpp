@@ -43,12 +43,7 @@ struct Options {
   ControlOptions control;
 };
 
-long parse_int(const std::string& text, const std::string& what, long lo) {
-  const double v = parse_number(text, what);
-  if (v != std::floor(v) || v < static_cast<double>(lo) || v > 9.0e15)
-    throw Error(what + ": '" + text + "' must be an integer >= " + std::to_string(lo));
-  return static_cast<long>(v);
-}
+long parse_int(const std::string& text, const std::string& what, long lo) { return parse_integer(text, what, lo, 9.0e15); }
 
 /// The control parameters of the vine loop: sim::vine_control_params() (the paper's gains with the
 /// loop's clamps), then --config, then the flags.

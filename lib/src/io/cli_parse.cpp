@@ -48,4 +48,11 @@ std::vector<double> parse_number_list(const std::string& text, std::size_t count
   return out;
 }
 
+long parse_integer(const std::string& text, const std::string& what, long lo, double hi) {
+  const double v = parse_number(text, what);
+  if (v != std::floor(v) || v < static_cast<double>(lo) || v > hi)
+    throw Error(what + ": '" + quote_for_message(text) + "' must be an integer >= " + std::to_string(lo));
+  return static_cast<long>(v);
+}
+
 }  // namespace unveil

@@ -13,4 +13,8 @@ double parse_number(const std::string& text, const std::string& what);
 /// `what` (such as "--roi") and the text on any other input.
 std::vector<double> parse_number_list(const std::string& text, std::size_t count, const std::string& what);
 
+/// Parses one integer in [lo, hi] written as a decimal number (parse_number, so "1e3" is 1000);
+/// throws Error "WHAT: 'TEXT' must be an integer >= LO" for a fraction or a value out of range.
+long parse_integer(const std::string& text, const std::string& what, long lo, double hi);
+
 }  // namespace unveil
