@@ -105,8 +105,7 @@ struct KernelConsts {
   double band;           ///< |approximate - exact| distance bound; decisions this close are redone exactly
   double d_c, d_0, r_hat_min, lever_min, two_log_d0;
   explicit KernelConsts(const ControlParams& p) {
-    const double reach = reach_distance(p);
-    this->reach = reach;
+    reach = reach_distance(p);
     reach_sq = reach * reach;
     band = 1e-9 * (p.d_c + p.d_0) + 1e-12;
     d_c = p.d_c; d_0 = p.d_0; r_hat_min = p.r_hat_min; lever_min = p.lever_min;
@@ -185,13 +184,14 @@ void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const Co
 /// Per-thread scratch of the frustum kernel: the candidates of one ray that pass the cheap
 /// pre-test, structure of arrays, evaluated together (vectorised sqrt, log and division).
 struct Batch {
-  std::vector<double> s, px, py, pz, dsq, kp, dist, r_hat, c;  ///< kp: 1 if the pre-test passed, else 0
+  std::vector<double> s, px, py, pz, dsq, dist, r_hat;
+  std::vector<double> kp;  ///< 0: out; 1: a candidate pair; 2: a decision to redo with pair_terms' arithmetic
   std::vector<std::uint32_t> at;  ///< index into the binned obstacle arrays
   std::size_t cap = 0;
   void ensure(std::size_t n) {
     if (n <= cap) return;
     cap = std::max<std::size_t>(n, 2 * cap + 256);
-    for (auto* v : {&s, &px, &py, &pz, &dsq, &kp, &dist, &r_hat, &c}) v->resize(cap);
+    for (auto* v : {&s, &px, &py, &pz, &dsq, &kp, &dist, &r_hat}) v->resize(cap);
     at.resize(cap);
   }
 };
@@ -237,11 +237,11 @@ inline std::size_t gather(const Ray& r, const double* sx, const double* sy, cons
 }
 
 /// Phase B1 (vectorised): distance to the ray and r_hat, eq. (6), for the flagged candidates
-/// (the others get r_hat = +inf, so c = 0 below); returns how many decisions rounding could flip
-/// (r_hat within `band` of d_0 or r_hat_min, s within 1e-12 |p_i| of 0 or |p_i|, an obstacle on
-/// the ray), which evaluate() redoes with pair_terms()' arithmetic.
+/// (the others get r_hat = +inf, so c = 0 below). Also flags 2 the decisions rounding could flip
+/// (r_hat within `band` of d_0 or r_hat_min, an obstacle on the ray), besides the pre-test's
+/// segment ends, and returns how many lanes evaluate() must redo with pair_terms()' arithmetic.
 UNVEIL_SIMD_CLONES
-int distances(const double* __restrict S, const double* __restrict DQ, const double* __restrict KP,
+int distances(const double* __restrict S, const double* __restrict DQ, double* __restrict KP,
               double* __restrict DIST, double* __restrict RH, int n, double len, double d_c, double d_0,
               double r_hat_min, double band) {
   const double inf = std::numeric_limits<double>::infinity();
@@ -253,8 +253,10 @@ int distances(const double* __restrict S, const double* __restrict DQ, const dou
     const bool keep = KP[j] != 0.0;
     DIST[j] = keep ? dist : 1.0;
     RH[j] = keep ? rh : inf;
-    border += (KP[j] == 2.0) |
-              (keep & ((std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band)));
+    const bool redo = (KP[j] == 2.0) |
+                      (keep & ((std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band)));
+    KP[j] = redo ? 2.0 : KP[j];
+    border += redo;
   }
   return border;
 }
@@ -297,11 +299,7 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   const double len = r.len;
   if (distances(S, buf.dsq.data(), buf.kp.data(), DIST, RH, n, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.band) > 0) {
     for (int j = 0; j < n; ++j) {
-      const double rh = RH[j], dist = DIST[j];
-      const double kp = buf.kp[static_cast<std::size_t>(j)];
-      const bool border = kp == 2.0 || (kp == 1.0 && (std::abs(rh - kc.d_0) <= kc.band ||
-                                                      std::abs(rh - kc.r_hat_min) <= kc.band || dist <= kc.band));
-      if (!border) continue;
+      if (buf.kp[static_cast<std::size_t>(j)] != 2.0) continue;  // flagged by distances()
       const std::uint32_t t = buf.at[static_cast<std::size_t>(j)];
       const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
       const double sp = r.d.dot(p_o);                        // pair_terms' s, eq. (9) condition
@@ -320,17 +318,20 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   acc.lever_clamped += static_cast<std::size_t>(counts[2]);
 }
 
-/// The number of points is_valid_point() accepts (finite, not exactly (0,0,0)), vectorised:
-/// x * 0 is 0 exactly for finite x and NaN for inf or NaN.
+/// is_valid_point() in a form the vector loops take: finite (x * 0 is 0 exactly for finite x and
+/// NaN for inf or NaN) and not exactly (0,0,0).
+inline bool valid_xyz(double x, double y, double z) {
+  return ((x * 0.0 + y * 0.0 + z * 0.0) == 0.0) & !((x == 0.0) & (y == 0.0) & (z == 0.0));
+}
+
+/// The number of points is_valid_point() accepts, vectorised.
 UNVEIL_SIMD_CLONES
 long count_valid_raw(const double* __restrict xyz, long n) {
   long valid = 0;
 #pragma omp simd reduction(+ : valid)
   for (long j = 0; j < n; ++j) {
     const double x = xyz[3 * j], y = xyz[3 * j + 1], z = xyz[3 * j + 2];
-    const bool finite = (x * 0.0 + y * 0.0 + z * 0.0) == 0.0;
-    const bool origin = (x == 0.0) & (y == 0.0) & (z == 0.0);
-    valid += finite & !origin;
+    valid += valid_xyz(x, y, z);
   }
   return valid;
 }
@@ -353,9 +354,7 @@ void cull_flags(const double* __restrict xyz, long n, double amin, double amax, 
     const bool depth = (z > z_lo) & (z < z_hi);  // also false for NaN
     const bool lat = (std::min(x1, x2) <= lateral) & (std::max(x1, x2) >= -lateral) & (std::min(y1, y2) <= lateral) &
                      (std::max(y1, y2) >= -lateral);
-    const bool finite = (x * 0.0 + y * 0.0 + z * 0.0) == 0.0;
-    const bool origin = (x == 0.0) & (y == 0.0) & (z == 0.0);
-    flag[j] = static_cast<std::uint8_t>(depth & lat & finite & !origin);
+    flag[j] = static_cast<std::uint8_t>(depth & lat & valid_xyz(x, y, z));
   }
 }
 
