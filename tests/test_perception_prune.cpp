@@ -178,13 +178,14 @@ TEST_CASE("prune: obstacles at the ends of the segment decide like the oracle", 
 }
 
 TEST_CASE("prune: a ray far longer than the barrier's reach does not run a search per ball", "[perception][prune]") {
-  // |p_i| = 1e6 m against d_c + d_0 = 11 mm would cover the segment with ~1e8 KD-tree balls; with
-  // fewer obstacles than balls the kdtree method tests every obstacle instead.
+  // |p_i| = 1 km (the largest accepted, kMaxPointCoordinate) against d_c + d_0 = 11 mm would
+  // cover the segment with ~9e4 KD-tree balls; with fewer obstacles than balls the kdtree method
+  // tests every obstacle instead.
   ControlParams p;
-  const Points ooi = {Eigen::Vector3d(1e5, -2e5, 9.7e5)};
+  const Points ooi = {Eigen::Vector3d(1e2, -2e2, 9.7e2)};
   const Eigen::Vector3d d = ooi[0].normalized();
   Points obs;
-  for (int j = 1; j <= 50; ++j) obs.push_back(d * (2e4 * j) + Eigen::Vector3d(0.0, 0.004 * (j % 3), 0.0));
+  for (int j = 1; j <= 49; ++j) obs.push_back(d * (20.0 * j) + Eigen::Vector3d(0.0, 0.004 * (j % 3), 0.0));
   const auto t0 = std::chrono::steady_clock::now();
   const unveil::UnveilResult r = unveil::unveil_velocity_pruned(ooi, obs, p, PruneMethod::kdtree, 1);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -78,7 +78,7 @@ TEST_CASE("bounds: attained by pairs at both clamps, so the bound is tight", "[s
 
 TEST_CASE("bounds: the linear part grows with |p_i| as the bound says, the angular part does not", "[stress][bounds]") {
   ControlParams p;
-  for (double range : {1e-6, 1.0, 1e3, 1e6}) {
+  for (double range : {1e-6, 1.0, 30.0, 1e3}) {
     Points ooi, obs;
     clamped_cloud(p, Eigen::Vector3d(0.3, 0.2, 1.0).normalized() * range, 2, 3, ooi, obs);
     const UnveilResult v = unveil_velocity_brute(ooi, obs, p);
@@ -90,6 +90,50 @@ TEST_CASE("bounds: the linear part grows with |p_i| as the bound says, the angul
     CHECK(v.v_c2.tail<3>().norm() == Approx(p.k * 6 * pair_rotation_bound(p)).epsilon(1e-9));
     CHECK(v.v_c2.head<3>().norm() == Approx(b.v_c2_linear).epsilon(1e-9));   // k P R W
     CHECK(v.v_c2.head<3>().norm() <= b.v_c2_linear * b.slack);
+  }
+}
+
+TEST_CASE("bounds: points beyond the 1 km coordinate limit or at the camera centre are rejected", "[stress][bounds]") {
+  ControlParams p;
+  const double L = unveil::kMaxPointCoordinate;
+  CHECK(unveil::is_valid_point(Eigen::Vector3d(L, -L, L)));
+  CHECK_FALSE(unveil::is_valid_point(Eigen::Vector3d(std::nextafter(L, 2 * L), 0.0, 0.5)));
+  CHECK_FALSE(unveil::is_valid_point(Eigen::Vector3d(0.5, 0.0, -std::nextafter(L, 2 * L))));
+  CHECK_FALSE(unveil::is_valid_point(Eigen::Vector3d(0.0, 0.0, 0.0)));
+  // Denormal coordinates: |p|^2 underflows to 0 and p / |p| is NaN; such a point is the camera centre.
+  CHECK_FALSE(unveil::is_valid_point(Eigen::Vector3d(-6.9e-313, -1.96e-311, 1.7e-310)));
+  CHECK_FALSE(unveil::is_valid_point(Eigen::Vector3d(0.0, 0.0, 0.99e-150)));
+  CHECK(unveil::is_valid_point(Eigen::Vector3d(0.0, 0.0, -1e-150)));
+  const Eigen::Vector3d tiny(0.0, 1e-150, 0.0);
+  CHECK((tiny / tiny.norm()).allFinite());
+  CHECK_FALSE(unveil::is_valid_point(Eigen::Vector3d(0.0, std::numeric_limits<double>::quiet_NaN(), 1.0)));
+  CHECK_FALSE(unveil::is_valid_point(Eigen::Vector3d(0.0, 0.0, std::numeric_limits<double>::infinity())));
+  // A clamped cloud at the box corner and the same cloud pushed just past it: the first is counted
+  // by every method (the vector validity test of the frustum kernel agrees with is_valid_point()),
+  // the second by none, and its twist is zero.
+  const Eigen::Vector3d corner(L, L, L);
+  Points ooi, obs;
+  clamped_cloud(p, corner * (1.0 - 1e-9), 2, 3, ooi, obs);
+  CloudExtent e = cloud_extent(ooi, obs);
+  REQUIRE(e.n == 2);
+  CHECK(e.max_ooi_range_m <= unveil::kMaxPointRange);
+  for (PruneMethod method : all_prune_methods()) {
+    INFO(unveil::to_string(method));
+    const UnveilResult v = unveil_velocity_pruned(ooi, obs, p, method, 1);
+    CHECK(v.n == e.n);
+    CHECK(v.m == e.m);
+    CHECK(v.v_c2.head<3>().norm() <= twist_bound(p, e.n, e.m, unveil::kMaxPointRange, 0.0).v_c2_linear);
+  }
+  for (auto* set : {&ooi, &obs})
+    for (auto& q : *set) q *= 1.0 + 1e-6;  // now beyond: |coordinate| > L for the points at the corner
+  e = cloud_extent(ooi, obs);
+  CHECK(e.n == 0);
+  for (PruneMethod method : all_prune_methods()) {
+    INFO(unveil::to_string(method));
+    const UnveilResult v = unveil_velocity_pruned(ooi, obs, p, method, 1);
+    CHECK(v.n == 0);
+    CHECK(v.m == e.m);
+    CHECK(v.v_c2.isZero(0.0));
   }
 }
 
@@ -123,7 +167,8 @@ TEST_CASE("stress: 20k random degenerate clouds and 20k stepper steps stay finit
   CHECK(j["pair_count_mismatches"].get<long>() == 0);
   // The degenerate kinds were all generated.
   CHECK(j["scales"]["tiny_1e-9"].get<long>() > 1000);
-  CHECK(j["scales"]["huge_1e6"].get<long>() > 1000);
+  CHECK(j["scales"]["huge_x300"].get<long>() > 1000);
+  CHECK(j["scales"]["beyond_limit_1e6"].get<long>() > 1000);
   CHECK(j["invalid_points"].get<long>() > 1000);
   CHECK(j["clouds_with_an_empty_set"].get<long>() > 1000);
   // The worst ratio is 1 to rounding: the random clouds reach the bound too (coincident clamped

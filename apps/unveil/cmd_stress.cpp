@@ -2,11 +2,12 @@
 //
 // Control law: N random labeled clouds with random parameter sets, degenerate on purpose
 // (coincident points, obstacles exactly on a ray and within d_c of it, obstacles just in front of
-// an OOI point (lever clamp), OOI points at the origin, coordinates scaled to 1e-9 and 1e6 m,
+// an OOI point (lever clamp), OOI points at the origin, coordinates scaled to 1e-9 m, to near the
+// 1 km limit of is_valid_point() and beyond it (1e6 m, all rejected), denormal OOI points,
 // single points, empty sets, ROI centre at the camera or on the optical axis, NaN / inf points
 // mixed in). Each cloud goes through eq. (1)-(11) with the brute-force v_c2 and every pruning
-// method; every twist must be finite and within the bounds of unveil/control/bounds.hpp (v_c2
-// angular part: parameters and counts; linear part: also max |p_i|; v_c1: also |p_r|).
+// method; every twist must be finite and within the bounds of unveil/control/bounds.hpp (v_c2:
+// parameters, counts and max |p_i|, itself within kMaxPointRange; v_c1: also |p_r|).
 //
 // Stepper: joint states at and around the UR5e's wrist (s5 = 0), elbow (s3 = 0) and shoulder
 // (a2 c2 + a3 c23 + d5 s234 = 0) singularities, perturbed by 1e-12..1e-3 rad, with twists of
@@ -107,7 +108,9 @@ struct Case {
   ControlParams params;
   Eigen::Vector3d p_r = Eigen::Vector3d::Zero();
   Points ooi, obstacles;
-  int scale_kind = 0;  ///< 0: metres, 1: tiny (1e-9), 2: huge (1e6), 3: log-uniform 1e-9..1e6
+  /// 0: metres, 1: tiny (1e-9), 2: huge (x300: 15..900 m, up to the 1 km limit), 3: log-uniform
+  /// 1e-9..1e3, 4: beyond the limit (x1e6: every such point is rejected as invalid)
+  int scale_kind = 0;
 };
 
 /// One random, deliberately degenerate case.
@@ -116,8 +119,9 @@ Case random_case(Rng& g) {
   c.params = random_params(g);
   const ControlParams& p = c.params;
   const int sk = pick(g, 10);
-  c.scale_kind = sk < 6 ? 0 : sk < 7 ? 1 : sk < 8 ? 2 : 3;
-  const double scale = c.scale_kind == 0 ? 1.0 : c.scale_kind == 1 ? 1e-9 : c.scale_kind == 2 ? 1e6 : log_uni(g, 1e-9, 1e6);
+  c.scale_kind = sk < 6 ? 0 : sk - 5;
+  const double scales[5] = {1.0, 1e-9, 300.0, log_uni(g, 1e-9, 1e3), 1e6};
+  const double scale = scales[c.scale_kind];
 
   // Counts: empty sets, single points, small clouds.
   const int kn = pick(g, 10), km = pick(g, 10);
@@ -137,7 +141,7 @@ Case random_case(Rng& g) {
     } else if (kind == 3) {
       q = unit(g) * log_uni(g, 0.05, 3.0) * scale;  // anywhere, behind the camera too
     } else if (kind == 4) {
-      q = unit(g) * 1e-9;  // tiny, whatever the scale
+      q = unit(g) * (chance(g, 0.5) ? 1e-9 : 1e-310);  // tiny or denormal (rejected), whatever the scale
     } else {
       Eigen::Vector3d d(uni(g, -0.7, 0.7), uni(g, -0.4, 0.4), 1.0);
       q = d.normalized() * log_uni(g, 0.05, 3.0) * scale;
@@ -232,7 +236,8 @@ void check_output(const Case& c, const ControlOutput& out, const UnveilResult& v
   st.u_c_linear = std::max(st.u_c_linear, r[3]);
   st.v_c2_angular_pairs = std::max(st.v_c2_angular_pairs, r[4]);
   st.v_c2_linear_pairs = std::max(st.v_c2_linear_pairs, r[5]);
-  bool bad = !finite || v2.n != e.n || v2.m != e.m;
+  // n, m as is_valid_point() counts them, and R within its a priori limit (bounds.hpp, step 4).
+  bool bad = !finite || v2.n != e.n || v2.m != e.m || !(e.max_ooi_range_m <= kMaxPointRange);
   for (double x : r) bad = bad || !(x <= b.slack);
   if (!finite) ++st.non_finite;
   if (bad) {
@@ -398,7 +403,7 @@ int run(const Options& o) {
   Rng g(static_cast<std::uint64_t>(seed));
   LawStats law;
   long kdtree_skipped = 0;
-  long kinds[4] = {0, 0, 0, 0};
+  long kinds[5] = {0, 0, 0, 0, 0};
   long single = 0, empty = 0, invalid_points = 0;
   double last_print = 0.0;
   for (long i = 0; i < clouds; ++i) {
@@ -455,7 +460,8 @@ int run(const Options& o) {
   j["kdtree_skipped"] = kdtree_skipped;
   j["pruned_every"] = pruned_every;
   j["kdtree_every"] = kdtree_every;
-  j["scales"] = {{"metres", kinds[0]}, {"tiny_1e-9", kinds[1]}, {"huge_1e6", kinds[2]}, {"log_uniform", kinds[3]}};
+  j["scales"] = {{"metres", kinds[0]}, {"tiny_1e-9", kinds[1]}, {"huge_x300", kinds[2]}, {"log_uniform_to_1e3", kinds[3]},
+                 {"beyond_limit_1e6", kinds[4]}};
   j["clouds_with_a_single_or_no_point_set"] = single;
   j["clouds_with_an_empty_set"] = empty;
   j["invalid_points"] = invalid_points;

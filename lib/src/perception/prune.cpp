@@ -318,10 +318,11 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   acc.lever_clamped += static_cast<std::size_t>(counts[2]);
 }
 
-/// is_valid_point() in a form the vector loops take: finite (x * 0 is 0 exactly for finite x and
-/// NaN for inf or NaN) and not exactly (0,0,0).
+/// is_valid_point() in a form the vector loops take (the same exact comparisons, no branches).
 inline bool valid_xyz(double x, double y, double z) {
-  return ((x * 0.0 + y * 0.0 + z * 0.0) == 0.0) & !((x == 0.0) & (y == 0.0) & (z == 0.0));
+  constexpr double L = kMaxPointCoordinate, e = kMinPointCoordinate;
+  return (x >= -L) & (x <= L) & (y >= -L) & (y <= L) & (z >= -L) & (z <= L) &
+         ((x >= e) | (x <= -e) | (y >= e) | (y <= -e) | (z >= e) | (z <= -e));
 }
 
 /// The number of points is_valid_point() accepts, vectorised.

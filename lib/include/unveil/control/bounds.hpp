@@ -21,11 +21,13 @@
 //    P the number of contributing pairs (P <= n m). It depends on the parameters and the counts only.
 // 4. The linear part is k sum_i p_i x w_i, |p_i x w_i| <= |p_i| |w_i|, so
 //        |v_c2| <= k P R W <= k n m R W,      R = max_i |p_i| over the valid OOI points.
-//    It cannot be bounded by the parameters and counts alone: for an obstacle at the clamps in
-//    front of p_i, |p_i x w_ij| = |p_i| U / lever_min exactly (u_ij is orthogonal to the ray), which
-//    grows without limit with |p_i|. A bound by parameters and counts needs a maximum range of the
-//    accepted OOI points (proposed: reject points beyond a documented range, e.g. 1e3 m, in
-//    is_valid_point(); then R <= that range). Until then the linear bound takes R as an argument.
+//    R is bounded a priori: is_valid_point() accepts only coordinates within +-kMaxPointCoordinate
+//    (1 km, types.hpp), so R <= kMaxPointRange = sqrt(3) km and
+//        |v_c2 linear| <= k n m kMaxPointRange W,
+//    a bound by the parameters and counts alone. (Without the range limit there is none: for an
+//    obstacle at the clamps in front of p_i, |p_i x w_ij| = |p_i| U / lever_min exactly, as u_ij is
+//    orthogonal to the ray, which grows with |p_i|.) twist_bound() takes R as an argument: pass
+//    kMaxPointRange for the a priori bound, or cloud_extent()'s R for the tighter one.
 // 5. v_c1, eq. (3): |v_c1 linear| = k_p max(0, |p_r|^2 - r^2) |p_r| and |v_c1 angular| = k_o theta
 //    <= k_o pi (theta in [0, pi], |k| = 1). Only the linear part depends on the ROI distance |p_r|.
 // 6. u_c = v_c1 + v_c2, eq. (1): the triangle inequality on each part.
@@ -43,6 +45,9 @@
 
 namespace unveil {
 
+/// The largest |p| of a point is_valid_point() accepts [m]: sqrt(3) kMaxPointCoordinate.
+constexpr double kMaxPointRange = 1.7320508075688775 * kMaxPointCoordinate;  // rounded up
+
 /// U of step 1: the largest |u_ij| of eq. (7)-(8) under the r_hat_min clamp, computed with the
 /// cancellation-free D = r (2 d_0 - r). +inf if it overflows; NaN for invalid params.
 double pair_speed_bound(const ControlParams& params);
@@ -55,7 +60,7 @@ struct TwistBound {
   double u_pair = 0.0;       ///< U, step 1
   double w_pair = 0.0;       ///< W, step 2
   double v_c2_angular = 0.0; ///< k P W (P = pairs, or n m), step 3: parameters and counts only
-  double v_c2_linear = 0.0;  ///< k P R W, step 4: also R = max |p_i|
+  double v_c2_linear = 0.0;  ///< k P R W, step 4: R = max |p_i| <= kMaxPointRange
   double v_c1_angular = 0.0; ///< k_o pi, step 5
   double v_c1_linear = 0.0;  ///< k_p max(0, |p_r|^2 - r^2 + 8 eps (|p_r|^2 + r^2)) |p_r|, step 5 (f's rounding)
   double u_c_angular = 0.0;  ///< v_c1_angular + v_c2_angular, step 6
@@ -64,7 +69,8 @@ struct TwistBound {
 };
 
 /// The bounds for n valid OOI points, m valid obstacle points, R = max |p_i| over the valid OOI
-/// points [m] and the ROI distance |p_r| [m]. With pairs >= 0 (the counted contributing pairs of
+/// points [m] (kMaxPointRange for the bound by parameters and counts alone) and the ROI distance
+/// |p_r| [m]. With pairs >= 0 (the counted contributing pairs of
 /// eq. (9)) the v_c2 bounds use P = pairs instead of n m (tighter; still a priori in the sense that
 /// it needs no twist). n = 0 or m = 0 gives v_c2 bounds 0.
 TwistBound twist_bound(const ControlParams& params, std::size_t n, std::size_t m, double max_ooi_range_m,
