@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 
 #include "unveil/control/barrier.hpp"
@@ -341,10 +342,11 @@ std::size_t count_valid(const Points& pts) {
   return pts.empty() ? 0 : static_cast<std::size_t>(count_valid_raw(pts.front().data(), static_cast<long>(pts.size())));
 }
 
-/// The frustum cull (vectorised): 1 for the valid obstacles within the rays' depth range
-/// (z_lo, z_hi) whose same-depth lateral offset from some line of the rays' image bounding box
-/// [amin, amax] x [bmin, bmax] is within `lateral`. x - a z is linear in a, so its range over
-/// [amin, amax] is spanned by the two ends (valid for any sign of z).
+/// The frustum cull (vectorised): bit 0 of flag[j] set for the valid obstacles within the rays'
+/// depth range (z_lo, z_hi) whose same-depth lateral offset from some line of the rays' image
+/// bounding box [amin, amax] x [bmin, bmax] is within `lateral`; bit 1 set for every valid point
+/// (is_valid_point()), so that the obstacles are read once for the count m too. x - a z is linear
+/// in a, so its range over [amin, amax] is spanned by the two ends (valid for any sign of z).
 UNVEIL_SIMD_CLONES
 void cull_flags(const double* __restrict xyz, long n, double amin, double amax, double bmin, double bmax,
                 double lateral, double z_lo, double z_hi, std::uint8_t* __restrict flag) {
@@ -355,8 +357,29 @@ void cull_flags(const double* __restrict xyz, long n, double amin, double amax, 
     const bool depth = (z > z_lo) & (z < z_hi);  // also false for NaN
     const bool lat = (std::min(x1, x2) <= lateral) & (std::max(x1, x2) >= -lateral) & (std::min(y1, y2) <= lateral) &
                      (std::max(y1, y2) >= -lateral);
-    flag[j] = static_cast<std::uint8_t>(depth & lat & valid_xyz(x, y, z));
+    const bool ok = valid_xyz(x, y, z);
+    flag[j] = static_cast<std::uint8_t>((ok << 1) | (depth & lat & ok));
   }
+}
+
+/// Appends j0 + j for the flags with bit 0 set, in ascending order, and returns the number with
+/// bit 1 set; eight flags at a time, as most kept bits are 0.
+long compact_flags(const std::uint8_t* flag, long n, std::uint32_t j0, std::vector<std::uint32_t>& out) {
+  constexpr std::uint64_t kKept = 0x0101010101010101ull, kValid = 0x0202020202020202ull;
+  long valid = 0, j = 0;
+  for (; j + 8 <= n; j += 8) {
+    std::uint64_t word;
+    std::memcpy(&word, flag + j, sizeof word);
+    valid += static_cast<long>((((word & kValid) >> 1) * kKept) >> 56);  // the sum of the eight 0/1 bytes
+    if ((word & kKept) == 0) continue;
+    for (long t = j; t < j + 8; ++t)
+      if (flag[t] & 1u) out.push_back(j0 + static_cast<std::uint32_t>(t));
+  }
+  for (; j < n; ++j) {
+    valid += (flag[j] >> 1) & 1u;
+    if (flag[j] & 1u) out.push_back(j0 + static_cast<std::uint32_t>(j));
+  }
+  return valid;
 }
 
 int resolve_threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
@@ -479,8 +502,8 @@ struct Layer {
   std::size_t nx, ny, base;  ///< grid size and offset of its first cell in the global cell array
 };
 
-UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::size_t m, const ControlParams& params,
-                         int threads) {
+UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const ControlParams& params, int threads) {
+  std::size_t m = 0;  // valid obstacles: counted in the cull's pass
   std::vector<FactoredAcc> facc(rays.size());
   auto done = [&] {
     std::vector<RayAcc> acc(rays.size());
@@ -492,7 +515,10 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
     }
     return finish(rays, acc, m, params);
   };
-  if (rays.empty() || m == 0) return done();
+  if (rays.empty()) {
+    m = count_valid(obs);
+    return done();
+  }
   const double reach = reach_distance(params);
 
   // Rays in front of the camera use the bins; the rest ("odd" rays) are tested against everything.
@@ -518,21 +544,31 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
   // Cull: keep obstacles within the rays' depth range whose same-depth lateral offset from some
   // line of the rays' image bounding box is within lateral_max. x - a z is linear in a, so its
   // range over [amin, amax] is spanned by the two ends (valid for any sign of z).
+  // The same pass counts the valid obstacles (m) and compacts the kept ones per block.
   std::vector<std::uint32_t> kept;
-  if (!regular.empty()) {
+  if (regular.empty()) {
+    m = count_valid(obs);
+  } else {
     const long mo = static_cast<long>(obs.size());
-    std::vector<std::uint8_t> flag(static_cast<std::size_t>(mo));
     constexpr long kBlock = 8192;
     const long blocks = (mo + kBlock - 1) / kBlock;
-#pragma omp parallel for schedule(static) num_threads(threads)
-    for (long q = 0; q < blocks; ++q) {
-      const long j0 = q * kBlock, len = std::min(kBlock, mo - j0);
-      cull_flags(obs[static_cast<std::size_t>(j0)].data(), len, amin, amax, bmin, bmax, lateral_max, -reach, z_end_max,
-                 flag.data() + j0);
+    std::vector<std::vector<std::uint32_t>> kept_in(static_cast<std::size_t>(blocks));
+    long valid = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : valid)
+    {
+      std::uint8_t flag[kBlock];
+#pragma omp for schedule(static)
+      for (long q = 0; q < blocks; ++q) {
+        const long j0 = q * kBlock, len = std::min(kBlock, mo - j0);
+        cull_flags(obs[static_cast<std::size_t>(j0)].data(), len, amin, amax, bmin, bmax, lateral_max, -reach, z_end_max,
+                   flag);
+        valid += compact_flags(flag, len, static_cast<std::uint32_t>(j0), kept_in[static_cast<std::size_t>(q)]);
+      }
     }
-    for (long j = 0; j < mo; ++j)
-      if (flag[static_cast<std::size_t>(j)]) kept.push_back(static_cast<std::uint32_t>(j));  // ascending j
+    m = static_cast<std::size_t>(valid);
+    for (const auto& k : kept_in) kept.insert(kept.end(), k.begin(), k.end());  // ascending j
   }
+  if (m == 0) return done();
 
   // Near obstacles (depth < kNearZ): no useful image window; every regular ray tests them.
   std::vector<std::uint32_t> near, binned;
@@ -660,8 +696,9 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, std::s
     tested_total += tested;
   }
   if (std::getenv("UNVEIL_PRUNE_STATS"))
-    std::fprintf(stderr, "frustum: %zu rays (%zu odd), %zu obstacles kept of %zu (%zu near), %zu layers, %zu candidates tested\n",
-                 rays.size(), odd.size(), kept.size(), m, near.size(), layers.size(), tested_total);
+    std::fprintf(stderr, "frustum: %zu rays (%zu odd), %zu obstacles kept of %zu (%zu near), %zu layers, %zu cells, %zu candidates tested\n",
+                 rays.size(), odd.size(), kept.size(), m, near.size(), layers.size(),
+                 cell_start.empty() ? std::size_t{0} : cell_start.size() - 1, tested_total);
   return done();
 }
 
@@ -680,11 +717,10 @@ UnveilResult unveil_velocity_pruned(const Points& ooi, const Points& obstacles, 
     r.d = p / r.len;
     rays.push_back(r);
   }
-  const std::size_t m = count_valid(obstacles);
   switch (method) {
-    case PruneMethod::brute: return run_brute(rays, obstacles, m, params, threads);
-    case PruneMethod::kdtree: return run_kdtree(rays, obstacles, m, params, threads);
-    case PruneMethod::frustum: return run_frustum(rays, obstacles, m, params, threads);
+    case PruneMethod::brute: return run_brute(rays, obstacles, count_valid(obstacles), params, threads);
+    case PruneMethod::kdtree: return run_kdtree(rays, obstacles, count_valid(obstacles), params, threads);
+    case PruneMethod::frustum: return run_frustum(rays, obstacles, params, threads);  // counts in its cull
   }
   return {};
 }
