@@ -319,11 +319,12 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   acc.lever_clamped += static_cast<std::size_t>(counts[2]);
 }
 
-/// is_valid_point() in a form the vector loops take (the same exact comparisons, no branches).
+/// is_valid_point() in a form the vector loops take, with fewer operations: every |c| <= L (false
+/// for NaN), and the largest |c| >= e. abs and max are exact, so the decision is the same.
 inline bool valid_xyz(double x, double y, double z) {
   constexpr double L = kMaxPointCoordinate, e = kMinPointCoordinate;
-  return (x >= -L) & (x <= L) & (y >= -L) & (y <= L) & (z >= -L) & (z <= L) &
-         ((x >= e) | (x <= -e) | (y >= e) | (y <= -e) | (z >= e) | (z <= -e));
+  const double ax = std::abs(x), ay = std::abs(y), az = std::abs(z);
+  return (ax <= L) & (ay <= L) & (az <= L) & (std::max(ax, std::max(ay, az)) >= e);
 }
 
 /// The number of points is_valid_point() accepts, vectorised.
@@ -606,13 +607,12 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
       L.base = total_cells;
       total_cells += L.nx * L.ny;
     }
-    const double log_gamma = std::log(gamma);
+    // The layer of depth z: the last whose Z_k <= z (layer 0 below Z_0). A search over the few
+    // ascending Z_k, not a log per obstacle (that log was 40 us of the 5x frame's serial time).
+    std::vector<double> z_los(static_cast<std::size_t>(nl));
+    for (int k = 0; k < nl; ++k) z_los[static_cast<std::size_t>(k)] = layers[static_cast<std::size_t>(k)].z_lo;
     auto layer_of = [&](double z) {
-      int k = static_cast<int>(std::floor(std::log(z / z_min) / log_gamma));
-      k = std::clamp(k, 0, nl - 1);
-      while (k > 0 && z < layers[k].z_lo) --k;  // never a layer whose Z_k exceeds z
-      while (k + 1 < nl && z >= layers[k + 1].z_lo) ++k;
-      return k;
+      return static_cast<int>(std::upper_bound(z_los.begin() + 1, z_los.end(), z) - z_los.begin()) - 1;
     };
     auto clamp_index = [](double t, std::size_t n) -> std::size_t {
       if (!(t > 0.0)) return 0;
