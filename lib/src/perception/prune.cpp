@@ -551,7 +551,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
     m = count_valid(obs);
   } else {
     const long mo = static_cast<long>(obs.size());
-    constexpr long kBlock = 8192;
+    constexpr long kBlock = 2048;
     const long blocks = (mo + kBlock - 1) / kBlock;
     std::vector<std::vector<std::uint32_t>> kept_in(static_cast<std::size_t>(blocks));
     long valid = 0;
