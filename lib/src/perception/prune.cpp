@@ -187,13 +187,14 @@ void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const Co
 struct Batch {
   std::vector<double> s, px, py, pz, dsq, dist, r_hat;
   std::vector<double> kp;  ///< 0: out; 1: a candidate pair; 2: a decision to redo with pair_terms' arithmetic
-  std::vector<std::uint32_t> at;  ///< index into the binned obstacle arrays
+  /// The gathered runs: lanes [k, next run's k) are the binned obstacles b, b + 1, ...; a lane's
+  /// obstacle is looked up only for the rare lanes redone exactly.
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> runs;  ///< (k, b)
   std::size_t cap = 0;
   void ensure(std::size_t n) {
     if (n <= cap) return;
     cap = std::max<std::size_t>(n, 2 * cap + 256);
     for (auto* v : {&s, &px, &py, &pz, &dsq, &kp, &dist, &r_hat}) v->resize(cap);
-    at.resize(cap);
   }
 };
 
@@ -232,8 +233,7 @@ inline std::size_t gather(const Ray& r, const double* sx, const double* sy, cons
   pretest(sx + b, sy + b, sz + b, static_cast<int>(n), r.d.x(), r.d.y(), r.d.z(), r.len, kc.reach, kc.reach_sq,
           buf.s.data() + k,
           buf.px.data() + k, buf.py.data() + k, buf.pz.data() + k, buf.dsq.data() + k, buf.kp.data() + k);
-  std::uint32_t* AT = buf.at.data() + k;
-  for (std::size_t j = 0; j < n; ++j) AT[j] = b + static_cast<std::uint32_t>(j);
+  buf.runs.emplace_back(static_cast<std::uint32_t>(k), b);
   return k + n;
 }
 
@@ -299,9 +299,12 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   double *S = buf.s.data(), *DIST = buf.dist.data(), *RH = buf.r_hat.data();
   const double len = r.len;
   if (distances(S, buf.dsq.data(), buf.kp.data(), DIST, RH, n, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.band) > 0) {
+    std::size_t run = 0;
     for (int j = 0; j < n; ++j) {
       if (buf.kp[static_cast<std::size_t>(j)] != 2.0) continue;  // flagged by distances()
-      const std::uint32_t t = buf.at[static_cast<std::size_t>(j)];
+      const auto lane = static_cast<std::uint32_t>(j);
+      while (run + 1 < buf.runs.size() && buf.runs[run + 1].first <= lane) ++run;
+      const std::uint32_t t = buf.runs[run].second + (lane - buf.runs[run].first);
       const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
       const double sp = r.d.dot(p_o);                        // pair_terms' s, eq. (9) condition
       if (sp > 0.0 && sp < len) add_pair_exact(r, p_o, sp, params, acc);
@@ -654,6 +657,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
       const FrustumRay& f = fr[i];
       FactoredAcc& a = facc[i];
       std::size_t k = 0;  // batch size
+      buf.runs.clear();
       for (const Layer& L : layers) {
         if (L.z_lo >= f.z_end) break;  // this layer and the deeper ones lie beyond p_i
         const double w = f.lateral / L.z_lo * (1.0 + 1e-7) + 1e-12;  // image window, layer depth >= Z_k
