@@ -29,16 +29,14 @@ Eigen::Vector3d nearest_ray_point(const Eigen::Vector3d& p_i, const Eigen::Vecto
 
 double barrier_potential(double r_hat, double d_0) {
   if (r_hat >= d_0) return 0.0;
-  const double g = d_0 * d_0 / (r_hat * (2.0 * d_0 - r_hat));  // d_0^2 - (d_0 - r)^2 without cancellation
+  const double g = d_0 * d_0 / barrier_denominator(r_hat, d_0);
   const double l = std::log(g);
   return 0.5 * l * l;  // eq. (6)
 }
 
 double repulsive_speed(double r_hat, double d_0) {
   if (r_hat >= d_0) return 0.0;
-  // d_0^2 - (d_0 - r)^2 = r (2 d_0 - r): the factored form has no cancellation at tiny r (the
-  // difference of squares lost every digit below r ~ 1e-16 d_0 and gave NaN).
-  const double den = r_hat * (2.0 * d_0 - r_hat);
+  const double den = barrier_denominator(r_hat, d_0);
   // eq. (7) times the magnitude (d_0 - r_hat) of e in eq. (8)
   return 2.0 / den * std::log(d_0 * d_0 / den) * (d_0 - r_hat);
 }

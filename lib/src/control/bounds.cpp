@@ -1,5 +1,7 @@
 #include "unveil/control/bounds.hpp"
 
+#include "unveil/control/barrier.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -9,9 +11,6 @@ namespace unveil {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kEps = std::numeric_limits<double>::epsilon();
-
-// D(r) = d_0^2 - (d_0 - r)^2 written without the cancellation: r (2 d_0 - r).
-double barrier_den(double r, double d_0) { return r * (2.0 * d_0 - r); }
 }  // namespace
 
 double safe_norm3(const Eigen::Vector3d& x) {
@@ -23,7 +22,7 @@ double safe_norm3(const Eigen::Vector3d& x) {
 double pair_speed_bound(const ControlParams& p) {
   if (!p.validate().empty()) return std::numeric_limits<double>::quiet_NaN();
   const double r = p.r_hat_min;
-  const double den = barrier_den(r, p.d_0);                   // D(r_hat_min), step 1
+  const double den = barrier_denominator(r, p.d_0);                   // D(r_hat_min), step 1
   const double log_term = std::log(p.d_0 / den * p.d_0);      // ln(d_0^2 / D), no overflow of d_0^2
   return 2.0 * (p.d_0 - r) / den * log_term;                  // |u|(r_hat_min), eq. (7)-(8)
 }
@@ -51,7 +50,7 @@ TwistBound twist_bound(const ControlParams& p, std::size_t n, std::size_t m, dou
   b.u_c_linear = b.v_c1_linear + b.v_c2_linear;
   // Rounding allowance (see the header): the cancellation of D near r_hat_min, relative to the
   // size of the log factor, and ~eps per summed term.
-  const double d_min = barrier_den(p.r_hat_min, p.d_0);
+  const double d_min = barrier_denominator(p.r_hat_min, p.d_0);
   const double log_min = std::log(p.d_0 / d_min * p.d_0);
   const double cancel = (p.d_0 / p.r_hat_min + std::abs(std::log(p.d_0)) + 1.0) * (1.0 + 1.0 / log_min);
   b.slack = 1.0 + kEps * (64.0 + 8.0 * static_cast<double>(n + m) + 32.0 * cancel);

@@ -182,8 +182,9 @@ void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const Co
 }
 
 
-/// Per-thread scratch of the frustum kernel: the candidates of one ray that pass the cheap
-/// pre-test, structure of arrays, evaluated together (vectorised sqrt, log and division).
+/// Per-thread scratch of the frustum kernel: the candidates of one ray (the obstacles of the grid
+/// rows its window meets), with the pre-test's flag for each, structure of arrays, evaluated
+/// together (vectorised sqrt, log and division).
 struct Batch {
   std::vector<double> s, px, py, pz, dsq, dist, r_hat;
   std::vector<double> kp;  ///< 0: out; 1: a candidate pair; 2: a decision to redo with pair_terms' arithmetic
@@ -242,9 +243,8 @@ inline std::size_t gather(const Ray& r, const double* sx, const double* sy, cons
 /// (r_hat within `band` of d_0 or r_hat_min, an obstacle on the ray), besides the pre-test's
 /// segment ends, and returns how many lanes evaluate() must redo with pair_terms()' arithmetic.
 UNVEIL_SIMD_CLONES
-int distances(const double* __restrict S, const double* __restrict DQ, double* __restrict KP,
-              double* __restrict DIST, double* __restrict RH, int n, double len, double d_c, double d_0,
-              double r_hat_min, double band) {
+int distances(const double* __restrict DQ, double* __restrict KP, double* __restrict DIST, double* __restrict RH,
+              int n, double d_c, double d_0, double r_hat_min, double band) {
   const double inf = std::numeric_limits<double>::infinity();
   int border = 0;
 #pragma omp simd reduction(+ : border)
@@ -298,7 +298,7 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   const int n = static_cast<int>(k);
   double *S = buf.s.data(), *DIST = buf.dist.data(), *RH = buf.r_hat.data();
   const double len = r.len;
-  if (distances(S, buf.dsq.data(), buf.kp.data(), DIST, RH, n, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.band) > 0) {
+  if (distances(buf.dsq.data(), buf.kp.data(), DIST, RH, n, kc.d_c, kc.d_0, kc.r_hat_min, kc.band) > 0) {
     std::size_t run = 0;
     for (int j = 0; j < n; ++j) {
       if (buf.kp[static_cast<std::size_t>(j)] != 2.0) continue;  // flagged by distances()
@@ -322,14 +322,6 @@ void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz
   acc.lever_clamped += static_cast<std::size_t>(counts[2]);
 }
 
-/// is_valid_point() in a form the vector loops take, with fewer operations: every |c| <= L (false
-/// for NaN), and the largest |c| >= e. abs and max are exact, so the decision is the same.
-inline bool valid_xyz(double x, double y, double z) {
-  constexpr double L = kMaxPointCoordinate, e = kMinPointCoordinate;
-  const double ax = std::abs(x), ay = std::abs(y), az = std::abs(z);
-  return (ax <= L) & (ay <= L) & (az <= L) & (std::max(ax, std::max(ay, az)) >= e);
-}
-
 /// The number of points is_valid_point() accepts, vectorised.
 UNVEIL_SIMD_CLONES
 long count_valid_raw(const double* __restrict xyz, long n) {
@@ -337,7 +329,7 @@ long count_valid_raw(const double* __restrict xyz, long n) {
 #pragma omp simd reduction(+ : valid)
   for (long j = 0; j < n; ++j) {
     const double x = xyz[3 * j], y = xyz[3 * j + 1], z = xyz[3 * j + 2];
-    valid += valid_xyz(x, y, z);
+    valid += is_valid_xyz(x, y, z);
   }
   return valid;
 }
@@ -361,7 +353,7 @@ void cull_flags(const double* __restrict xyz, long n, double amin, double amax, 
     const bool depth = (z > z_lo) & (z < z_hi);  // also false for NaN
     const bool lat = (std::min(x1, x2) <= lateral) & (std::max(x1, x2) >= -lateral) & (std::min(y1, y2) <= lateral) &
                      (std::max(y1, y2) >= -lateral);
-    const bool ok = valid_xyz(x, y, z);
+    const bool ok = is_valid_xyz(x, y, z);
     flag[j] = static_cast<std::uint8_t>((ok << 1) | (depth & lat & ok));
   }
 }
@@ -460,9 +452,10 @@ UnveilResult run_kdtree(const std::vector<Ray>& rays, const Points& obs, std::si
       cand.clear();
       const std::uint32_t tag = static_cast<std::uint32_t>(i) + 1;
       // A ray so long that its balls outnumber the obstacles (huge coordinates): test them all.
-      if (K > cloud->points.size())
+      const bool all = K > cloud->points.size();
+      if (all)
         for (std::size_t t = 0; t < cloud->points.size(); ++t) cand.push_back(static_cast<std::uint32_t>(t));
-      for (std::size_t k = 0; k < K && K <= cloud->points.size(); ++k) {
+      for (std::size_t k = 0; !all && k < K; ++k) {
         const Eigen::Vector3d c = ((static_cast<double>(k) + 0.5) * h) * r.d;
         const pcl::PointXYZ q(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
         tree.radiusSearch(q, radius, idx, dist_sq);

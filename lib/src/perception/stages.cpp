@@ -18,6 +18,17 @@ namespace unveil {
 
 namespace {
 
+/// The undersampling step K of undersample(), classify_frame() and Pipeline::then_undersample().
+void require_every(int every) {
+  if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
+}
+
+/// The thresholds of segment(), classify_frame() and Pipeline::then_segment().
+void require_valid(const SegmentParams& params) {
+  const std::string err = params.validate();
+  if (!err.empty()) throw Error("bad threshold: " + err);
+}
+
 // Parallel order-preserving compaction. `produce(k, dst)` fills dst from candidate k in [0, count)
 // and returns whether to keep it. `out` must hold `count` points on entry; dst for candidate k is
 // out[b + c] with b the start of the thread's static block and c <= k - b, so produce may read the
@@ -76,7 +87,7 @@ Cloud drop_invalid(Cloud in) {
 }
 
 Cloud undersample(const Cloud& in, int every) {
-  if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
+  require_every(every);
   const std::size_t step = static_cast<std::size_t>(every);
   const std::size_t count = (in.points.size() + step - 1) / step;  // indices 0, K, 2K, ...
   Cloud out = empty_like(in);
@@ -169,8 +180,7 @@ void rgb_to_hsv(std::uint8_t r, std::uint8_t g, std::uint8_t b, int& h, int& s, 
 }
 
 Cloud segment(Cloud in, const SegmentParams& params, SegmentStats* stats) {
-  const std::string err = params.validate();
-  if (!err.empty()) throw Error("bad threshold: " + err);
+  require_valid(params);
   // Per thread, per chunk of kChunk points: gather BGR bytes, one cvtColor call, then threshold.
   const HsvThresholds th = params.hsv;
   const bool limited = std::isfinite(params.ooi_range_m);
@@ -238,9 +248,8 @@ Cloud segment(Cloud in, const SegmentParams& params, SegmentStats* stats) {
 }
 
 LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams& params, SegmentStats* stats) {
-  if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
-  const std::string err = params.validate();
-  if (!err.empty()) throw Error("bad threshold: " + err);
+  require_every(every);
+  require_valid(params);
   const HsvThresholds th = params.hsv;
   const bool limited = std::isfinite(params.ooi_range_m);
   const double range_sq = params.ooi_range_m * params.ooi_range_m;  // squared distance
@@ -310,7 +319,7 @@ LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams&
 }
 
 Pipeline& Pipeline::then_undersample(int every) {
-  if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
+  require_every(every);
   return then("undersample", [every](Cloud c) { return undersample(c, every); });
 }
 Pipeline& Pipeline::then_voxel(double leaf_m) {
@@ -320,8 +329,7 @@ Pipeline& Pipeline::then_crop(double max_range_m) {
   return then("crop", [max_range_m](Cloud c) { return crop(std::move(c), max_range_m); });
 }
 Pipeline& Pipeline::then_segment(const SegmentParams& params) {
-  const std::string err = params.validate();
-  if (!err.empty()) throw Error("bad threshold: " + err);
+  require_valid(params);
   return then("segment", [params](Cloud c) { return segment(std::move(c), params); });
 }
 

@@ -12,6 +12,10 @@ double ray_projection_distance(const Eigen::Vector3d& p_i, const Eigen::Vector3d
 /// p_hat, eq. (5): the point of the segment camera -> p_i nearest to p_o (0, the projection, or p_i).
 Eigen::Vector3d nearest_ray_point(const Eigen::Vector3d& p_i, const Eigen::Vector3d& p_o);
 
+/// d_0^2 - (d_0 - r)^2 of eq. (6)-(7), written r (2 d_0 - r): no cancellation at tiny r (the
+/// difference of squares lost every digit below r ~ 1e-16 d_0 and gave NaN).
+inline double barrier_denominator(double r, double d_0) { return r * (2.0 * d_0 - r); }
+
 /// V(r_hat), eq. (6): 0.5 ln^2(d_0^2 / (d_0^2 - (d_0 - r_hat)^2)) for r_hat < d_0, else 0.
 /// Taken as written; +inf at r_hat = 0 and NaN below. Callers clamp r_hat (see ControlParams).
 double barrier_potential(double r_hat, double d_0);

@@ -1,6 +1,8 @@
 // Basic types of the control law. Eigen only: no PCL in this part of the API.
 #pragma once
 #include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
 #include <Eigen/Geometry>
 #include <vector>
 
@@ -23,17 +25,16 @@ constexpr double kMaxPointCoordinate = 1e3;
 /// below ~1e-300 and, for denormal coordinates, underflow to 0, leaving p / |p| undefined.
 constexpr double kMinPointCoordinate = 1e-150;
 
-/// A point the controller may use: each coordinate within +-kMaxPointCoordinate (so finite: NaN
-/// and inf fail the comparisons) and at least one of magnitude kMinPointCoordinate or more (so not
-/// (0,0,0), which is how librealsense and PCL's RealSense grabber mark invalid depth, and with a
-/// ray direction p / |p|). A box, not a ball, so that the test is exact (no rounding for a vector
-/// twin to disagree with). Inline: it runs once per point of every frame.
-inline bool is_valid_point(const Eigen::Vector3d& p) {
+/// A point the controller may use: each |coordinate| <= kMaxPointCoordinate (false for NaN and
+/// inf) and the largest >= kMinPointCoordinate (so not (0,0,0), which is how librealsense and PCL's
+/// RealSense grabber mark invalid depth, and with a ray direction p / |p|). A box, not a ball: abs,
+/// max and comparisons are exact, so every caller decides alike. Branch-free, so that the vector
+/// loops of the frustum kernel call it too. Inline: it runs once per point of every frame.
+inline bool is_valid_xyz(double x, double y, double z) {
   constexpr double L = kMaxPointCoordinate, e = kMinPointCoordinate;
-  const double x = p.x(), y = p.y(), z = p.z();
-  const bool inside = (x >= -L) & (x <= L) & (y >= -L) & (y <= L) & (z >= -L) & (z <= L);
-  const bool off_centre = (x >= e) | (x <= -e) | (y >= e) | (y <= -e) | (z >= e) | (z <= -e);
-  return inside & off_centre;
+  const double ax = std::abs(x), ay = std::abs(y), az = std::abs(z);
+  return (ax <= L) & (ay <= L) & (az <= L) & (std::max(ax, std::max(ay, az)) >= e);
 }
+inline bool is_valid_point(const Eigen::Vector3d& p) { return is_valid_xyz(p.x(), p.y(), p.z()); }
 
 }  // namespace unveil
