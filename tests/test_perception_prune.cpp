@@ -177,6 +177,32 @@ TEST_CASE("prune: obstacles at the ends of the segment decide like the oracle", 
   }
 }
 
+TEST_CASE("prune: obstacles exactly on the ray between its ends stay finite and match the oracle",
+          "[perception][prune]") {
+  // An obstacle on the ray (distance ~0 or exactly 0, not near either end) takes pair_terms()' fallback
+  // direction; the frustum kernel redoes it exactly and must leave nothing of it, not even 0 / 0,
+  // in its vector pass. Other obstacles beside the rays keep v_c2 non-zero.
+  std::mt19937 rng(23);
+  const ControlParams p;
+  for (int trial = 0; trial < 20; ++trial) {
+    Points ooi = test::random_points(rng, 12, {-0.05, -0.05, 0.3}, {0.05, 0.05, 0.5});
+    ooi.emplace_back(0.0, 0.0, 0.3 + 0.01 * trial);  // on the optical axis: distance exactly 0 below
+    Points obs = test::random_points(rng, 300, {-0.06, -0.06, 0.1}, {0.06, 0.06, 0.5});
+    for (const Eigen::Vector3d& q : ooi)
+      for (double t : {0.25, 0.5, 0.75}) obs.push_back(t * q);  // on the ray, s = t |p_i|
+    const unveil::UnveilResult oracle = unveil::unveil_velocity_brute(ooi, obs, p);
+    REQUIRE(oracle.v_c2.allFinite());
+    REQUIRE(oracle.pairs >= 3 * ooi.size());
+    for (PruneMethod m : unveil::all_prune_methods())
+      for (int threads : {1, 2}) {
+        INFO("trial " << trial << ", method " << unveil::to_string(m) << ", " << threads << " threads");
+        const unveil::UnveilResult r = unveil::unveil_velocity_pruned(ooi, obs, p, m, threads);
+        CHECK(r.v_c2.allFinite());
+        check_same(oracle, r, m != PruneMethod::frustum);
+      }
+  }
+}
+
 TEST_CASE("prune: a ray far longer than the barrier's reach does not run a search per ball", "[perception][prune]") {
   // |p_i| = 1 km (the largest accepted, kMaxPointCoordinate) against d_c + d_0 = 11 mm would
   // cover the segment with ~9e4 KD-tree balls; with fewer obstacles than balls the kdtree method

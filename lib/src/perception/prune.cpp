@@ -183,80 +183,64 @@ void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const Co
 
 
 /// Per-thread scratch of the frustum kernel: the candidates of one ray (the obstacles of the grid
-/// rows its window meets), with the pre-test's flag for each, structure of arrays, evaluated
-/// together (vectorised sqrt, log and division).
+/// rows its window meets), structure of arrays, evaluated together (vectorised sqrt, log and
+/// division).
 struct Batch {
-  std::vector<double> s, px, py, pz, dsq, dist, r_hat;
-  std::vector<double> kp;  ///< 0: out; 1: a candidate pair; 2: a decision to redo with pair_terms' arithmetic
-  /// The gathered runs: lanes [k, next run's k) are the binned obstacles b, b + 1, ...; a lane's
-  /// obstacle is looked up only for the rare lanes redone exactly.
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> runs;  ///< (k, b)
+  std::vector<double> s, px, py, pz, dist, r_hat;
+  std::vector<double> kp;  ///< 1: a decision to redo with pair_terms' arithmetic
+  /// The ray's runs of binned obstacles [b, e), one per grid row its window meets; lanes
+  /// [k, k + e - b) of the batch are the obstacles b .. e - 1 (k the sum of the earlier runs).
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> runs;
   std::size_t cap = 0;
   void ensure(std::size_t n) {
     if (n <= cap) return;
     cap = std::max<std::size_t>(n, 2 * cap + 256);
-    for (auto* v : {&s, &px, &py, &pz, &dsq, &kp, &dist, &r_hat}) v->resize(cap);
+    for (auto* v : {&s, &px, &py, &pz, &kp, &dist, &r_hat}) v->resize(cap);
   }
 };
 
-/// Phase A (vectorised): for the obstacles of one grid row, the pre-test of eq. (9)'s pairs: the
-/// projection s = d'p_o within (0, |p_i|) and the squared distance to the ray below reach^2 (a
-/// superset of the pairs), as a flag KP (0 out, 1 in, 2 too close to an end of the segment to
-/// decide here), with s and p_hat - p_o of eq. (5) for every candidate. No compaction: the flag
-/// masks the later passes.
+/// Phase A (vectorised): for the obstacles of one grid row, the pre-test of eq. (9)'s pairs, the
+/// distance to the ray and r_hat of eq. (6), in one pass. For every candidate: s = d'p_o and
+/// p_hat - p_o of eq. (5); DIST and RH the distance and r_hat of the candidate pairs (the projection
+/// within (0, |p_i|), the squared distance below reach^2: a superset of the pairs), 1 and +inf for
+/// the others (so c = 0 in weights()). KP = 1 flags the decisions rounding could flip (the
+/// projection within e of an end of the segment, r_hat within `band` of d_0 or r_hat_min, an
+/// obstacle on the ray): those lanes get RH = +inf too and are redone with pair_terms()'
+/// arithmetic. Returns how many lanes are flagged.
+/// The loop runs over n_pad >= n lanes, a multiple of the widest vector (kLanePad), so that it has
+/// no scalar remainder (a row's run is short, ~20 obstacles): lanes n .. n_pad - 1 read the
+/// obstacles after the run (the arrays are padded) and are marked out (RH = +inf, KP = 0). Every
+/// integer in the loop is 64-bit, so that it runs 8 doubles per vector (an int would make it 16,
+/// and a run of 8 would go scalar).
 UNVEIL_SIMD_CLONES
-void pretest(const double* __restrict ox, const double* __restrict oy, const double* __restrict oz, int n, double dx,
-             double dy, double dz, double len, double reach, double reach_sq, double* __restrict S, double* __restrict PX,
-             double* __restrict PY, double* __restrict PZ, double* __restrict DQ, double* __restrict KP) {
-#pragma omp simd
-  for (int j = 0; j < n; ++j) {
+long pretest(const double* __restrict ox, const double* __restrict oy, const double* __restrict oz, long n, long n_pad,
+            double dx,
+            double dy, double dz, double len, double reach, double reach_sq, double d_c, double d_0, double r_hat_min,
+            double band, double* __restrict S, double* __restrict PX, double* __restrict PY, double* __restrict PZ,
+            double* __restrict DIST, double* __restrict RH, double* __restrict KP) {
+  const double inf = std::numeric_limits<double>::infinity();
+  long border = 0;
+#pragma omp simd reduction(+ : border)
+  for (long j = 0; j < n_pad; ++j) {
     const double sp = dx * ox[j] + dy * oy[j] + dz * oz[j];  // d'p_o, as Eigen's dot
     const double qx = sp * dx - ox[j], qy = sp * dy - oy[j], qz = sp * dz - oz[j];  // p_hat - p_o, eq. (5)
     const double dq = qx * qx + qy * qy + qz * qz;           // squared distance to the ray
-    S[j] = sp; PX[j] = qx; PY[j] = qy; PZ[j] = qz; DQ[j] = dq;
     // s decides eq. (9)'s (0, |p_i|) only where rounding cannot: this loop's dot product may round
     // differently from pair_terms' (vector code, contracted multiply-adds), so a projection within
-    // e of 0 or |p_i| is flagged 2 and redone with pair_terms' own arithmetic.
+    // e of 0 or |p_i| is redone with pair_terms' own arithmetic.
     // The dot product's rounding is below ~3 eps |p_o|, and |p_o| <= |s| + reach when dq < reach^2.
     const double e = 1e-12 * (len + std::abs(sp) + reach);
-    const double near = dq < reach_sq ? 1.0 : 0.0;
-    const double in_range = (sp > -e) & (sp < len + e) ? 1.0 : 0.0;
-    const double at_end = (sp <= e) | (sp >= len - e) ? 1.0 : 0.0;
-    KP[j] = near * in_range * (1.0 + at_end);
-  }
-}
-
-/// Appends the obstacles [b, e) of the SoA arrays to the batch. Returns the new batch size.
-inline std::size_t gather(const Ray& r, const double* sx, const double* sy, const double* sz, std::uint32_t b,
-                          std::uint32_t e, const KernelConsts& kc, Batch& buf, std::size_t k) {
-  const std::size_t n = e - b;
-  buf.ensure(k + n);
-  pretest(sx + b, sy + b, sz + b, static_cast<int>(n), r.d.x(), r.d.y(), r.d.z(), r.len, kc.reach, kc.reach_sq,
-          buf.s.data() + k,
-          buf.px.data() + k, buf.py.data() + k, buf.pz.data() + k, buf.dsq.data() + k, buf.kp.data() + k);
-  buf.runs.emplace_back(static_cast<std::uint32_t>(k), b);
-  return k + n;
-}
-
-/// Phase B1 (vectorised): distance to the ray and r_hat, eq. (6), for the flagged candidates
-/// (the others get r_hat = +inf, so c = 0 below). Also flags 2 the decisions rounding could flip
-/// (r_hat within `band` of d_0 or r_hat_min, an obstacle on the ray), besides the pre-test's
-/// segment ends, and returns how many lanes evaluate() must redo with pair_terms()' arithmetic.
-UNVEIL_SIMD_CLONES
-int distances(const double* __restrict DQ, double* __restrict KP, double* __restrict DIST, double* __restrict RH,
-              int n, double d_c, double d_0, double r_hat_min, double band) {
-  const double inf = std::numeric_limits<double>::infinity();
-  int border = 0;
-#pragma omp simd reduction(+ : border)
-  for (int j = 0; j < n; ++j) {
-    const double dist = std::sqrt(DQ[j]);
-    const double rh = dist - d_c;
-    const bool keep = KP[j] != 0.0;
-    DIST[j] = keep ? dist : 1.0;
-    RH[j] = keep ? rh : inf;
-    const bool redo = (KP[j] == 2.0) |
-                      (keep & ((std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band)));
-    KP[j] = redo ? 2.0 : KP[j];
+    const bool keep = (j < n) & (dq < reach_sq) & (sp > -e) & (sp < len + e);
+    const bool at_end = (sp <= e) | (sp >= len - e);
+    const double dist = std::sqrt(dq);
+    const double rh = dist - d_c;                            // eq. (6)
+    const bool redo =
+        keep & (at_end | (std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band));
+    S[j] = sp; PX[j] = qx; PY[j] = qy; PZ[j] = qz;
+    const bool fast = keep & !redo;                          // evaluated by weights()
+    DIST[j] = fast ? dist : 1.0;                             // 1, not 0, on the ray: c = 0, not 0/0
+    RH[j] = fast ? rh : inf;
+    KP[j] = redo ? 1.0 : 0.0;
     border += redo;
   }
   return border;
@@ -291,35 +275,53 @@ void weights(const double* __restrict S, const double* __restrict PX, const doub
   out_counts[0] = pairs; out_counts[1] = r_cl; out_counts[2] = l_cl;
 }
 
-/// Phase B: eq. (6)-(9) on the batch, summed factored into acc (see FactoredAcc).
-void evaluate(const Ray& r, const double* sx, const double* sy, const double* sz, const ControlParams& params,
-              const KernelConsts& kc, Batch& buf, std::size_t k, FactoredAcc& acc) {
-  if (k == 0) return;
-  const int n = static_cast<int>(k);
-  double *S = buf.s.data(), *DIST = buf.dist.data(), *RH = buf.r_hat.data();
+/// Lanes per run in the batch: n rounded up to kLanePad (AVX-512 doubles).
+constexpr std::size_t kLanePad = 8;
+inline std::size_t padded(std::size_t n) { return (n + kLanePad - 1) / kLanePad * kLanePad; }
+
+/// Eq. (6)-(9) for the ray's candidates (buf.runs of the binned obstacles sx, sy, sz), summed
+/// factored into acc (see FactoredAcc). Returns the number of candidates.
+std::size_t evaluate(const Ray& r, const double* sx, const double* sy, const double* sz, const ControlParams& params,
+                     const KernelConsts& kc, Batch& buf, FactoredAcc& acc) {
+  std::size_t k = 0, tested = 0;
+  for (const auto& [b, e] : buf.runs) {
+    tested += e - b;
+    k += padded(e - b);
+  }
+  if (k == 0) return 0;
+  buf.ensure(k);
+  double *S = buf.s.data(), *DIST = buf.dist.data(), *RH = buf.r_hat.data(), *KP = buf.kp.data();
   const double len = r.len;
-  if (distances(buf.dsq.data(), buf.kp.data(), DIST, RH, n, kc.d_c, kc.d_0, kc.r_hat_min, kc.band) > 0) {
-    std::size_t run = 0;
-    for (int j = 0; j < n; ++j) {
-      if (buf.kp[static_cast<std::size_t>(j)] != 2.0) continue;  // flagged by distances()
-      const auto lane = static_cast<std::uint32_t>(j);
-      while (run + 1 < buf.runs.size() && buf.runs[run + 1].first <= lane) ++run;
-      const std::uint32_t t = buf.runs[run].second + (lane - buf.runs[run].first);
-      const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
-      const double sp = r.d.dot(p_o);                        // pair_terms' s, eq. (9) condition
-      if (sp > 0.0 && sp < len) add_pair_exact(r, p_o, sp, params, acc);
-      RH[j] = std::numeric_limits<double>::infinity();       // done: c = 0 in the vector pass
-      DIST[j] = 1.0;
+  long border = 0;
+  std::size_t at = 0;
+  for (const auto& [b, e] : buf.runs) {
+    const std::size_t n_pad = padded(e - b);
+    border += pretest(sx + b, sy + b, sz + b, static_cast<long>(e - b), static_cast<long>(n_pad), r.d.x(), r.d.y(), r.d.z(), len, kc.reach,
+                      kc.reach_sq, kc.d_c, kc.d_0, kc.r_hat_min, kc.band, S + at, buf.px.data() + at,
+                      buf.py.data() + at, buf.pz.data() + at, DIST + at, RH + at, KP + at);
+    at += n_pad;
+  }
+  if (border > 0) {  // the flagged lanes (RH = +inf: c = 0 in the vector pass), with pair_terms' arithmetic
+    std::size_t lane0 = 0;
+    for (const auto& [b, e] : buf.runs) {
+      for (std::uint32_t t = b; t < e; ++t) {
+        if (KP[lane0 + (t - b)] == 0.0) continue;
+        const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
+        const double sp = r.d.dot(p_o);                      // pair_terms' s, eq. (9) condition
+        if (sp > 0.0 && sp < len) add_pair_exact(r, p_o, sp, params, acc);
+      }
+      lane0 += padded(e - b);
     }
   }
   double sum[3];
   long counts[3];
-  weights(S, buf.px.data(), buf.py.data(), buf.pz.data(), DIST, RH, n, len, kc.d_0, kc.r_hat_min, kc.lever_min,
-          kc.two_log_d0, sum, counts);
+  weights(S, buf.px.data(), buf.py.data(), buf.pz.data(), DIST, RH, static_cast<int>(k), len, kc.d_0, kc.r_hat_min,
+          kc.lever_min, kc.two_log_d0, sum, counts);
   acc.sum += Eigen::Vector3d(sum[0], sum[1], sum[2]);
   acc.pairs += static_cast<std::size_t>(counts[0]);
   acc.r_hat_clamped += static_cast<std::size_t>(counts[1]);
   acc.lever_clamped += static_cast<std::size_t>(counts[2]);
+  return tested;
 }
 
 /// The number of points is_valid_point() accepts, vectorised.
@@ -338,15 +340,17 @@ std::size_t count_valid(const Points& pts) {
   return pts.empty() ? 0 : static_cast<std::size_t>(count_valid_raw(pts.front().data(), static_cast<long>(pts.size())));
 }
 
-/// The frustum cull (vectorised): bit 0 of flag[j] set for the valid obstacles within the rays'
-/// depth range (z_lo, z_hi) whose same-depth lateral offset from some line of the rays' image
-/// bounding box [amin, amax] x [bmin, bmax] is within `lateral`; bit 1 set for every valid point
-/// (is_valid_point()), so that the obstacles are read once for the count m too. x - a z is linear
-/// in a, so its range over [amin, amax] is spanned by the two ends (valid for any sign of z).
+/// The frustum cull (vectorised): flag[j] = 1 for the valid obstacles within the rays' depth
+/// range (z_lo, z_hi) whose same-depth lateral offset from some line of the rays' image bounding
+/// box [amin, amax] x [bmin, bmax] is within `lateral`, else 0. Returns the number of valid
+/// points (is_valid_point()), so that the obstacles are read once for the count m too. x - a z is
+/// linear in a, so its range over [amin, amax] is spanned by the two ends (valid for any sign of
+/// z). 64-bit flags: with bytes the loop would run 64 points per iteration and spill registers.
 UNVEIL_SIMD_CLONES
-void cull_flags(const double* __restrict xyz, long n, double amin, double amax, double bmin, double bmax,
-                double lateral, double z_lo, double z_hi, std::uint8_t* __restrict flag) {
-#pragma omp simd
+long cull_flags(const double* __restrict xyz, long n, double amin, double amax, double bmin, double bmax,
+                double lateral, double z_lo, double z_hi, std::int64_t* __restrict flag) {
+  long valid = 0;
+#pragma omp simd reduction(+ : valid)
   for (long j = 0; j < n; ++j) {
     const double x = xyz[3 * j], y = xyz[3 * j + 1], z = xyz[3 * j + 2];
     const double x1 = x - amin * z, x2 = x - amax * z, y1 = y - bmin * z, y2 = y - bmax * z;
@@ -354,28 +358,24 @@ void cull_flags(const double* __restrict xyz, long n, double amin, double amax, 
     const bool lat = (std::min(x1, x2) <= lateral) & (std::max(x1, x2) >= -lateral) & (std::min(y1, y2) <= lateral) &
                      (std::max(y1, y2) >= -lateral);
     const bool ok = is_valid_xyz(x, y, z);
-    flag[j] = static_cast<std::uint8_t>((ok << 1) | (depth & lat & ok));
-  }
-}
-
-/// Appends j0 + j for the flags with bit 0 set, in ascending order, and returns the number with
-/// bit 1 set; eight flags at a time, as most kept bits are 0.
-long compact_flags(const std::uint8_t* flag, long n, std::uint32_t j0, std::vector<std::uint32_t>& out) {
-  constexpr std::uint64_t kKept = 0x0101010101010101ull, kValid = 0x0202020202020202ull;
-  long valid = 0, j = 0;
-  for (; j + 8 <= n; j += 8) {
-    std::uint64_t word;
-    std::memcpy(&word, flag + j, sizeof word);
-    valid += static_cast<long>((((word & kValid) >> 1) * kKept) >> 56);  // the sum of the eight 0/1 bytes
-    if ((word & kKept) == 0) continue;
-    for (long t = j; t < j + 8; ++t)
-      if (flag[t] & 1u) out.push_back(j0 + static_cast<std::uint32_t>(t));
-  }
-  for (; j < n; ++j) {
-    valid += (flag[j] >> 1) & 1u;
-    if (flag[j] & 1u) out.push_back(j0 + static_cast<std::uint32_t>(j));
+    flag[j] = depth & lat & ok;
+    valid += ok;
   }
   return valid;
+}
+
+/// Appends j0 + j for the set flags, in ascending order; eight flags at a time, as most are 0.
+void compact_flags(const std::int64_t* flag, long n, std::uint32_t j0, std::vector<std::uint32_t>& out) {
+  long j = 0;
+  for (; j + 8 <= n; j += 8) {
+    std::int64_t any = 0;
+    for (long t = j; t < j + 8; ++t) any |= flag[t];
+    if (any == 0) continue;
+    for (long t = j; t < j + 8; ++t)
+      if (flag[t]) out.push_back(j0 + static_cast<std::uint32_t>(t));
+  }
+  for (; j < n; ++j)
+    if (flag[j]) out.push_back(j0 + static_cast<std::uint32_t>(j));
 }
 
 int resolve_threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
@@ -496,6 +496,7 @@ struct Layer {
   double z_lo;       ///< Z_k [m]
   double u0, v0;     ///< grid origin in image coordinates
   double cell;       ///< cell edge in image coordinates
+  double inv_cell;   ///< 1 / cell: cell index floor((u - u0) inv_cell), monotonic in u (binning and windows)
   std::size_t nx, ny, base;  ///< grid size and offset of its first cell in the global cell array
 };
 
@@ -553,13 +554,13 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
     long valid = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : valid)
     {
-      std::uint8_t flag[kBlock];
+      std::int64_t flag[kBlock];
 #pragma omp for schedule(static)
       for (long q = 0; q < blocks; ++q) {
         const long j0 = q * kBlock, len = std::min(kBlock, mo - j0);
-        cull_flags(obs[static_cast<std::size_t>(j0)].data(), len, amin, amax, bmin, bmax, lateral_max, -reach, z_end_max,
-                   flag);
-        valid += compact_flags(flag, len, static_cast<std::uint32_t>(j0), kept_in[static_cast<std::size_t>(q)]);
+        valid += cull_flags(obs[static_cast<std::size_t>(j0)].data(), len, amin, amax, bmin, bmax, lateral_max, -reach,
+                            z_end_max, flag);
+        compact_flags(flag, len, static_cast<std::uint32_t>(j0), kept_in[static_cast<std::size_t>(q)]);
       }
     }
     m = static_cast<std::size_t>(valid);
@@ -598,6 +599,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
       L.cell = kCellOverWindow * w;
       double cells = (width / L.cell + 1.0) * (height / L.cell + 1.0);
       if (cells > static_cast<double>(kMaxCellsPerLayer)) L.cell *= std::sqrt(cells / kMaxCellsPerLayer);
+      L.inv_cell = 1.0 / L.cell;
       L.nx = static_cast<std::size_t>(width / L.cell) + 1;
       L.ny = static_cast<std::size_t>(height / L.cell) + 1;
       L.base = total_cells;
@@ -621,14 +623,15 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
       const Eigen::Vector3d& p = obs[binned[q]];
       const Layer& L = layers[layer_of(p.z())];
       const double u = p.x() / p.z(), v = p.y() / p.z();
-      const std::size_t cx = clamp_index(std::floor((u - L.u0) / L.cell), L.nx);
-      const std::size_t cy = clamp_index(std::floor((v - L.v0) / L.cell), L.ny);
+      const std::size_t cx = clamp_index(std::floor((u - L.u0) * L.inv_cell), L.nx);
+      const std::size_t cy = clamp_index(std::floor((v - L.v0) * L.inv_cell), L.ny);
       cell_of[q] = static_cast<std::uint32_t>(L.base + cy * L.nx + cx);
       ++cell_start[cell_of[q] + 1];
     }
     for (std::size_t c = 0; c < total_cells; ++c) cell_start[c + 1] += cell_start[c];
     std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
-    sx.resize(binned.size()); sy.resize(binned.size()); sz.resize(binned.size());
+    // kLanePad zeros after the last obstacle: pretest() reads up to kLanePad - 1 lanes past a run.
+    sx.assign(binned.size() + kLanePad, 0.0); sy.assign(binned.size() + kLanePad, 0.0); sz.assign(binned.size() + kLanePad, 0.0);
     for (std::size_t q = 0; q < binned.size(); ++q) {  // stable: ascending j within a cell
       const std::uint32_t at = fill[cell_of[q]]++;
       const Eigen::Vector3d& p = obs[binned[q]];
@@ -649,16 +652,18 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
       const Ray& r = rays[i];
       const FrustumRay& f = fr[i];
       FactoredAcc& a = facc[i];
-      std::size_t k = 0;  // batch size
+      // The ray's runs first (independent iterations, so the rows' sqrt and floors overlap), then
+      // the vector passes over them. An obstacle's cell is floor((u - u0) inv_cell), monotonic in
+      // u, so every obstacle whose u lies in the window's [a - w, a + w] is in the rows' ranges.
       buf.runs.clear();
       for (const Layer& L : layers) {
         if (L.z_lo >= f.z_end) break;  // this layer and the deeper ones lie beyond p_i
         const double w = f.lateral / L.z_lo * (1.0 + 1e-7) + 1e-12;  // image window, layer depth >= Z_k
-        const double gx0 = std::floor((f.a - w - L.u0) / L.cell), gx1 = std::floor((f.a + w - L.u0) / L.cell);
-        const double gy0 = std::floor((f.b - w - L.v0) / L.cell), gy1 = std::floor((f.b + w - L.v0) / L.cell);
+        const double ic = L.inv_cell;
+        const double gx0 = std::floor((f.a - w - L.u0) * ic), gx1 = std::floor((f.a + w - L.u0) * ic);
+        const double gy0 = std::floor((f.b - w - L.v0) * ic), gy1 = std::floor((f.b + w - L.v0) * ic);
         if (gx1 < 0.0 || gy1 < 0.0 || gx0 > double(L.nx - 1) || gy0 > double(L.ny - 1)) continue;
-        const std::size_t cx0 = static_cast<std::size_t>(std::max(gx0, 0.0));
-        const std::size_t cx1 = static_cast<std::size_t>(std::min(gx1, double(L.nx - 1)));
+        const double cx0 = std::max(gx0, 0.0), cx1 = std::min(gx1, double(L.nx - 1));
         const std::size_t cy0 = static_cast<std::size_t>(std::max(gy0, 0.0));
         const std::size_t cy1 = static_cast<std::size_t>(std::min(gy1, double(L.ny - 1)));
         for (std::size_t cy = cy0; cy <= cy1; ++cy) {
@@ -667,17 +672,16 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
           const double y_lo = L.v0 + static_cast<double>(cy) * L.cell, y_hi = y_lo + L.cell;
           const double dy = std::max({0.0, y_lo - f.b, f.b - y_hi});
           const double half = std::sqrt(std::max(0.0, w * w - dy * dy));
-          const double hx0 = std::floor((f.a - half - L.u0) / L.cell), hx1 = std::floor((f.a + half - L.u0) / L.cell);
-          const std::size_t rx0 = std::max(cx0, static_cast<std::size_t>(std::max(hx0, 0.0)));
-          const std::size_t rx1 = std::min(cx1, static_cast<std::size_t>(std::max(hx1, 0.0)));
+          const double rx0 = std::max(cx0, std::floor((f.a - half - L.u0) * ic));
+          const double rx1 = std::min(cx1, std::floor((f.a + half - L.u0) * ic));
           if (rx0 > rx1) continue;
           const std::size_t row = L.base + cy * L.nx;
-          const std::uint32_t b = cell_start[row + rx0], e = cell_start[row + rx1 + 1];
-          tested += e - b;
-          k = gather(r, sx.data(), sy.data(), sz.data(), b, e, kc, buf, k);
+          const std::uint32_t b = cell_start[row + static_cast<std::size_t>(rx0)];
+          const std::uint32_t e = cell_start[row + static_cast<std::size_t>(rx1) + 1];
+          if (e > b) buf.runs.emplace_back(b, e);
         }
       }
-      evaluate(r, sx.data(), sy.data(), sz.data(), params, kc, buf, k, a);
+      tested += evaluate(r, sx.data(), sy.data(), sz.data(), params, kc, buf, a);
       for (std::uint32_t j : near) {
         const Eigen::Vector3d& p_o = obs[j];
         add_pair_fast(r, p_o.x(), p_o.y(), p_o.z(), params, kc, a);
