@@ -105,12 +105,20 @@ struct KernelConsts {
   double reach, reach_sq;  ///< d_c + d_0 and its square, padded: the distance pre-test
   double band;           ///< |approximate - exact| distance bound; decisions this close are redone exactly
   double d_c, d_0, r_hat_min, lever_min, two_log_d0;
+  /// The same redo bands on the squared distance, twice as wide (pretest() has no sqrt): squared
+  /// distances in [lo, hi] of d_c + d_0 or d_c + r_hat_min, or below on_ray_sq.
+  double lo_d0, hi_d0, lo_min, hi_min, on_ray_sq;
   explicit KernelConsts(const ControlParams& p) {
     reach = reach_distance(p);
     reach_sq = reach * reach;
     band = 1e-9 * (p.d_c + p.d_0) + 1e-12;
     d_c = p.d_c; d_0 = p.d_0; r_hat_min = p.r_hat_min; lever_min = p.lever_min;
     two_log_d0 = 2.0 * std::log(p.d_0);
+    auto sq_lo = [&](double t) { return t > 2.0 * band ? (t - 2.0 * band) * (t - 2.0 * band) : 0.0; };
+    auto sq_hi = [&](double t) { return (t + 2.0 * band) * (t + 2.0 * band); };
+    lo_d0 = sq_lo(p.d_c + p.d_0); hi_d0 = sq_hi(p.d_c + p.d_0);
+    lo_min = sq_lo(p.d_c + p.r_hat_min); hi_min = sq_hi(p.d_c + p.r_hat_min);
+    on_ray_sq = 4.0 * band * band;
   }
 };
 
@@ -182,87 +190,98 @@ void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const Co
 }
 
 
+/// Lanes of a chunk: the widest vector (AVX-512 doubles). Runs are padded to whole chunks.
+constexpr long kChunk = 8;
+
 /// Per-thread scratch of the frustum kernel: the candidates of one ray (the obstacles of the grid
-/// rows its window meets), structure of arrays, evaluated together (vectorised sqrt, log and
-/// division).
+/// rows its window meets), structure of arrays, in chunks of kChunk lanes, evaluated together
+/// (vectorised sqrt, log and division).
 struct Batch {
-  std::vector<double> s, px, py, pz, dist, r_hat;
+  std::vector<double> s, px, py, pz, dsq;
   std::vector<double> kp;  ///< 1: a decision to redo with pair_terms' arithmetic
-  /// The ray's runs of binned obstacles [b, e), one per grid row its window meets; lanes
-  /// [k, k + e - b) of the batch are the obstacles b .. e - 1 (k the sum of the earlier runs).
+  std::vector<std::uint32_t> src;  ///< per stored chunk: the binned obstacle of its first lane
+  /// The ray's runs of binned obstacles [b, e), one per grid row its window meets.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> runs;
   std::size_t cap = 0;
   void ensure(std::size_t n) {
     if (n <= cap) return;
     cap = std::max<std::size_t>(n, 2 * cap + 256);
-    for (auto* v : {&s, &px, &py, &pz, &kp, &dist, &r_hat}) v->resize(cap);
+    for (auto* v : {&s, &px, &py, &pz, &dsq, &kp}) v->resize(cap);
+    src.resize(cap / kChunk + 1);
   }
 };
 
-/// Phase A (vectorised): for the obstacles of one grid row, the pre-test of eq. (9)'s pairs, the
-/// distance to the ray and r_hat of eq. (6), in one pass. For every candidate: s = d'p_o and
-/// p_hat - p_o of eq. (5); DIST and RH the distance and r_hat of the candidate pairs (the projection
-/// within (0, |p_i|), the squared distance below reach^2: a superset of the pairs), 1 and +inf for
-/// the others (so c = 0 in weights()). KP = 1 flags the decisions rounding could flip (the
-/// projection within e of an end of the segment, r_hat within `band` of d_0 or r_hat_min, an
-/// obstacle on the ray): those lanes get RH = +inf too and are redone with pair_terms()'
-/// arithmetic. Returns how many lanes are flagged.
-/// The loop runs over n_pad >= n lanes, a multiple of the widest vector (kLanePad), so that it has
-/// no scalar remainder (a row's run is short, ~20 obstacles): lanes n .. n_pad - 1 read the
-/// obstacles after the run (the arrays are padded) and are marked out (RH = +inf, KP = 0). Every
-/// integer in the loop is 64-bit, so that it runs 8 doubles per vector (an int would make it 16,
-/// and a run of 8 would go scalar).
+/// Phase A (vectorised), for the obstacles [b, b + n) of one grid row: the pre-test of eq. (9)'s
+/// pairs, kChunk lanes at a time. For every lane: s = d'p_o and p_hat - p_o of eq. (5), and DQ the
+/// squared distance to the ray for the candidate pairs (the projection within (0, |p_i|), the
+/// squared distance below reach^2: a superset of the pairs), +inf for the others (so c = 0 in
+/// weights()). KP = 1 flags the decisions rounding could flip (the projection within e of an end
+/// of the segment, the distance within the bands of KernelConsts, an obstacle on the ray): those
+/// lanes get DQ = +inf too and are redone with pair_terms()' arithmetic.
+/// A chunk with neither a candidate nor a flag is not kept (the next one overwrites it), so that
+/// weights()' sqrt, log and division run on fewer lanes. Lanes n .. of the last chunk read the
+/// obstacles after the run (the arrays are padded) and are marked out. Returns the number of
+/// lanes kept; *redo is set when a lane is flagged. Every integer in the loop is 64-bit, so that
+/// a chunk is one vector of 8 doubles.
 UNVEIL_SIMD_CLONES
-long pretest(const double* __restrict ox, const double* __restrict oy, const double* __restrict oz, long n, long n_pad,
-            double dx,
-            double dy, double dz, double len, double reach, double reach_sq, double d_c, double d_0, double r_hat_min,
-            double band, double* __restrict S, double* __restrict PX, double* __restrict PY, double* __restrict PZ,
-            double* __restrict DIST, double* __restrict RH, double* __restrict KP) {
+long pretest(const double* __restrict ox, const double* __restrict oy, const double* __restrict oz, long n,
+             std::uint32_t b, double dx, double dy, double dz, double len, const KernelConsts& kc,
+             double* __restrict S, double* __restrict PX, double* __restrict PY, double* __restrict PZ,
+             double* __restrict DQ, double* __restrict KP, std::uint32_t* __restrict src, long* redo_any) {
   const double inf = std::numeric_limits<double>::infinity();
-  long border = 0;
-#pragma omp simd reduction(+ : border)
-  for (long j = 0; j < n_pad; ++j) {
-    const double sp = dx * ox[j] + dy * oy[j] + dz * oz[j];  // d'p_o, as Eigen's dot
-    const double qx = sp * dx - ox[j], qy = sp * dy - oy[j], qz = sp * dz - oz[j];  // p_hat - p_o, eq. (5)
-    const double dq = qx * qx + qy * qy + qz * qz;           // squared distance to the ray
-    // s decides eq. (9)'s (0, |p_i|) only where rounding cannot: this loop's dot product may round
-    // differently from pair_terms' (vector code, contracted multiply-adds), so a projection within
-    // e of 0 or |p_i| is redone with pair_terms' own arithmetic.
-    // The dot product's rounding is below ~3 eps |p_o|, and |p_o| <= |s| + reach when dq < reach^2.
-    const double e = 1e-12 * (len + std::abs(sp) + reach);
-    const bool keep = (j < n) & (dq < reach_sq) & (sp > -e) & (sp < len + e);
-    const bool at_end = (sp <= e) | (sp >= len - e);
-    const double dist = std::sqrt(dq);
-    const double rh = dist - d_c;                            // eq. (6)
-    const bool redo =
-        keep & (at_end | (std::abs(rh - d_0) <= band) | (std::abs(rh - r_hat_min) <= band) | (dist <= band));
-    S[j] = sp; PX[j] = qx; PY[j] = qy; PZ[j] = qz;
-    const bool fast = keep & !redo;                          // evaluated by weights()
-    DIST[j] = fast ? dist : 1.0;                             // 1, not 0, on the ray: c = 0, not 0/0
-    RH[j] = fast ? rh : inf;
-    KP[j] = redo ? 1.0 : 0.0;
-    border += redo;
+  const double reach = kc.reach, reach_sq = kc.reach_sq, lo_d0 = kc.lo_d0, hi_d0 = kc.hi_d0, lo_min = kc.lo_min,
+               hi_min = kc.hi_min, on_ray_sq = kc.on_ray_sq;
+  long at = 0, redo_or = 0;
+  for (long c = 0; c < n; c += kChunk) {
+    long any = 0;
+#pragma omp simd reduction(| : any, redo_or)
+    for (long t = 0; t < kChunk; ++t) {
+      const long j = c + t;
+      const double sp = dx * ox[j] + dy * oy[j] + dz * oz[j];  // d'p_o, as Eigen's dot
+      const double qx = sp * dx - ox[j], qy = sp * dy - oy[j], qz = sp * dz - oz[j];  // p_hat - p_o, eq. (5)
+      const double dq = qx * qx + qy * qy + qz * qz;           // squared distance to the ray
+      // s decides eq. (9)'s (0, |p_i|) only where rounding cannot: this loop's dot product may
+      // round differently from pair_terms' (vector code, contracted multiply-adds), so a
+      // projection within e of 0 or |p_i| is redone with pair_terms' own arithmetic.
+      // The dot product's rounding is below ~3 eps |p_o|, and |p_o| <= |s| + reach when dq < reach^2.
+      const double e = 1e-12 * (len + std::abs(sp) + reach);
+      const bool keep = (j < n) & (dq < reach_sq) & (sp > -e) & (sp < len + e);
+      const bool at_end = (sp <= e) | (sp >= len - e);
+      const bool redo = keep & (at_end | ((dq >= lo_d0) & (dq <= hi_d0)) | ((dq >= lo_min) & (dq <= hi_min)) |
+                                (dq <= on_ray_sq));
+      const long k = at + t;
+      S[k] = sp; PX[k] = qx; PY[k] = qy; PZ[k] = qz;
+      DQ[k] = keep & !redo ? dq : inf;
+      KP[k] = redo ? 1.0 : 0.0;
+      any |= keep;
+      redo_or |= redo;
+    }
+    src[at / kChunk] = b + static_cast<std::uint32_t>(c);
+    at += any ? kChunk : 0;
   }
-  return border;
+  *redo_any |= redo_or;
+  return at;
 }
 
-/// Phase B2 (vectorised): eq. (7)-(9), summed factored. r is clamped to [r_hat_min, d_0]: at
-/// r_hat >= d_0 (outside, or redone exactly) a = 0 and den = d_0^2, so c = 0 exactly.
+/// Phase B (vectorised): eq. (6)-(9), summed factored. The distance is sqrt(DQ) and r_hat of
+/// eq. (6) is clamped to [r_hat_min, d_0]: at DQ = +inf (not a candidate, or redone exactly)
+/// r = d_0, a = 0 and c = 0 / inf = 0 exactly.
 UNVEIL_SIMD_CLONES
 void weights(const double* __restrict S, const double* __restrict PX, const double* __restrict PY,
-             const double* __restrict PZ, const double* __restrict DIST, const double* __restrict RH, int n, double len,
-             double d_0, double r_hat_min, double lever_min, double two_log_d0, double* out_sum, long* out_counts) {
+             const double* __restrict PZ, const double* __restrict DQ, long n, double len, double d_c, double d_0,
+             double r_hat_min, double lever_min, double two_log_d0, double* out_sum, long* out_counts) {
   double sx = 0.0, sy = 0.0, sz = 0.0;
   long pairs = 0, r_cl = 0, l_cl = 0;
 #pragma omp simd reduction(+ : sx, sy, sz, pairs, r_cl, l_cl)
-  for (int j = 0; j < n; ++j) {
-    const double rh = RH[j];
+  for (long j = 0; j < n; ++j) {
+    const double dist = std::sqrt(DQ[j]);                     // distance to the ray
+    const double rh = dist - d_c;                             // eq. (6)
     const double r = std::min(std::max(rh, r_hat_min), d_0);
     const double a = d_0 - r;
     const double den = r * (d_0 + a);                         // d_0^2 - (d_0 - r)^2 = r (2 d_0 - r), eq. (7)
     const double lever = len - S[j];                          // |p_hat - p_i|, eq. (9)
     // |u| / (|p_hat - p_o| max(lever, lever_min)), |u| = 2 (d_0 - r) / den ln(d_0^2 / den), eq. (7)-(8)
-    const double c = 2.0 * a * (two_log_d0 - std::log(den)) / (den * DIST[j] * std::max(lever, lever_min));
+    const double c = 2.0 * a * (two_log_d0 - std::log(den)) / (den * dist * std::max(lever, lever_min));
     sx += c * PX[j];
     sy += c * PY[j];
     sz += c * PZ[j];
@@ -275,48 +294,37 @@ void weights(const double* __restrict S, const double* __restrict PX, const doub
   out_counts[0] = pairs; out_counts[1] = r_cl; out_counts[2] = l_cl;
 }
 
-/// Lanes per run in the batch: n rounded up to kLanePad (AVX-512 doubles).
-constexpr std::size_t kLanePad = 8;
-inline std::size_t padded(std::size_t n) { return (n + kLanePad - 1) / kLanePad * kLanePad; }
-
 /// Eq. (6)-(9) for the ray's candidates (buf.runs of the binned obstacles sx, sy, sz), summed
 /// factored into acc (see FactoredAcc). Returns the number of candidates.
 std::size_t evaluate(const Ray& r, const double* sx, const double* sy, const double* sz, const ControlParams& params,
                      const KernelConsts& kc, Batch& buf, FactoredAcc& acc) {
-  std::size_t k = 0, tested = 0;
+  std::size_t lanes = 0, tested = 0;
   for (const auto& [b, e] : buf.runs) {
     tested += e - b;
-    k += padded(e - b);
+    lanes += (e - b + kChunk - 1) / kChunk * kChunk;
   }
-  if (k == 0) return 0;
-  buf.ensure(k);
-  double *S = buf.s.data(), *DIST = buf.dist.data(), *RH = buf.r_hat.data(), *KP = buf.kp.data();
+  if (lanes == 0) return 0;
+  buf.ensure(lanes);
+  double *S = buf.s.data(), *DQ = buf.dsq.data(), *KP = buf.kp.data();
   const double len = r.len;
-  long border = 0;
-  std::size_t at = 0;
-  for (const auto& [b, e] : buf.runs) {
-    const std::size_t n_pad = padded(e - b);
-    border += pretest(sx + b, sy + b, sz + b, static_cast<long>(e - b), static_cast<long>(n_pad), r.d.x(), r.d.y(), r.d.z(), len, kc.reach,
-                      kc.reach_sq, kc.d_c, kc.d_0, kc.r_hat_min, kc.band, S + at, buf.px.data() + at,
-                      buf.py.data() + at, buf.pz.data() + at, DIST + at, RH + at, KP + at);
-    at += n_pad;
-  }
-  if (border > 0) {  // the flagged lanes (RH = +inf: c = 0 in the vector pass), with pair_terms' arithmetic
-    std::size_t lane0 = 0;
-    for (const auto& [b, e] : buf.runs) {
-      for (std::uint32_t t = b; t < e; ++t) {
-        if (KP[lane0 + (t - b)] == 0.0) continue;
-        const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
-        const double sp = r.d.dot(p_o);                      // pair_terms' s, eq. (9) condition
-        if (sp > 0.0 && sp < len) add_pair_exact(r, p_o, sp, params, acc);
-      }
-      lane0 += padded(e - b);
+  long at = 0, redo = 0;
+  for (const auto& [b, e] : buf.runs)
+    at += pretest(sx + b, sy + b, sz + b, static_cast<long>(e - b), b, r.d.x(), r.d.y(), r.d.z(), len, kc, S + at,
+                  buf.px.data() + at, buf.py.data() + at, buf.pz.data() + at, DQ + at, KP + at,
+                  buf.src.data() + at / kChunk, &redo);
+  if (redo) {  // the flagged lanes (DQ = +inf: c = 0 in the vector pass), with pair_terms' arithmetic
+    for (long j = 0; j < at; ++j) {
+      if (KP[j] == 0.0) continue;
+      const std::uint32_t t = buf.src[static_cast<std::size_t>(j / kChunk)] + static_cast<std::uint32_t>(j % kChunk);
+      const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
+      const double sp = r.d.dot(p_o);                        // pair_terms' s, eq. (9) condition
+      if (sp > 0.0 && sp < len) add_pair_exact(r, p_o, sp, params, acc);
     }
   }
   double sum[3];
   long counts[3];
-  weights(S, buf.px.data(), buf.py.data(), buf.pz.data(), DIST, RH, static_cast<int>(k), len, kc.d_0, kc.r_hat_min,
-          kc.lever_min, kc.two_log_d0, sum, counts);
+  weights(S, buf.px.data(), buf.py.data(), buf.pz.data(), DQ, at, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.lever_min,
+          kc.two_log_d0, sum, counts);
   acc.sum += Eigen::Vector3d(sum[0], sum[1], sum[2]);
   acc.pairs += static_cast<std::size_t>(counts[0]);
   acc.r_hat_clamped += static_cast<std::size_t>(counts[1]);
@@ -630,8 +638,8 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
     }
     for (std::size_t c = 0; c < total_cells; ++c) cell_start[c + 1] += cell_start[c];
     std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
-    // kLanePad zeros after the last obstacle: pretest() reads up to kLanePad - 1 lanes past a run.
-    sx.assign(binned.size() + kLanePad, 0.0); sy.assign(binned.size() + kLanePad, 0.0); sz.assign(binned.size() + kLanePad, 0.0);
+    // kChunk zeros after the last obstacle: pretest() reads up to kChunk - 1 lanes past a run.
+    sx.assign(binned.size() + kChunk, 0.0); sy.assign(binned.size() + kChunk, 0.0); sz.assign(binned.size() + kChunk, 0.0);
     for (std::size_t q = 0; q < binned.size(); ++q) {  // stable: ascending j within a cell
       const std::uint32_t at = fill[cell_of[q]]++;
       const Eigen::Vector3d& p = obs[binned[q]];
