@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <random>
 
@@ -31,6 +32,15 @@ void check_same(const unveil::UnveilResult& oracle, const unveil::UnveilResult& 
   if (bitwise) CHECK((r.v_c2.array() == oracle.v_c2.array()).all());
 }
 
+/// The frustum method with its portable pre-test instead of the AVX-512 one it picks on a CPU
+/// that has it (UNVEIL_FRUSTUM_PORTABLE, read at each call), so that both are checked here.
+unveil::UnveilResult frustum_portable(const Points& ooi, const Points& obs, const ControlParams& p, int threads) {
+  setenv("UNVEIL_FRUSTUM_PORTABLE", "1", 1);
+  const unveil::UnveilResult r = unveil::unveil_velocity_pruned(ooi, obs, p, PruneMethod::frustum, threads);
+  unsetenv("UNVEIL_FRUSTUM_PORTABLE");
+  return r;
+}
+
 void check_all(const Points& ooi, const Points& obs, const ControlParams& p, std::size_t min_pairs = 1) {
   const unveil::UnveilResult oracle = unveil::unveil_velocity_brute(ooi, obs, p);
   CHECK(oracle.pairs >= min_pairs);
@@ -40,6 +50,10 @@ void check_all(const Points& ooi, const Points& obs, const ControlParams& p, std
       check_same(oracle, unveil::unveil_velocity_pruned(ooi, obs, p, m, threads), m == PruneMethod::brute ||
                                                                                       m == PruneMethod::kdtree);
     }
+  for (int threads : {1, 2}) {
+    INFO("frustum, portable pre-test, " << threads << " threads");
+    check_same(oracle, frustum_portable(ooi, obs, p, threads), false);
+  }
 }
 
 }  // namespace
@@ -174,6 +188,10 @@ TEST_CASE("prune: obstacles at the ends of the segment decide like the oracle", 
       CHECK(r.lever_clamped == oracle.lever_clamped);
       CHECK((r.v_c2 - oracle.v_c2).norm() <= 1e-12 * oracle.v_c2.norm());
     }
+    const unveil::UnveilResult r = frustum_portable(ooi, obs, p, 1);
+    CHECK(r.pairs == oracle.pairs);
+    CHECK(r.lever_clamped == oracle.lever_clamped);
+    CHECK((r.v_c2 - oracle.v_c2).norm() <= 1e-12 * oracle.v_c2.norm());
   }
 }
 
@@ -200,6 +218,9 @@ TEST_CASE("prune: obstacles exactly on the ray between its ends stay finite and 
         CHECK(r.v_c2.allFinite());
         check_same(oracle, r, m != PruneMethod::frustum);
       }
+    const unveil::UnveilResult r = frustum_portable(ooi, obs, p, 2);
+    CHECK(r.v_c2.allFinite());
+    check_same(oracle, r, false);
   }
 }
 

@@ -26,6 +26,15 @@ extern "C" double log(double) noexcept __attribute__((simd("notinbranch")));
 #define UNVEIL_SIMD_CLONES
 #endif
 
+// On x86-64 with GCC the pre-test also has an AVX-512 version written with intrinsics, which
+// compacts the candidate pairs (GCC does not vectorise a compaction), chosen at run time when the
+// CPU has AVX-512; the portable version above is used otherwise (and when UNVEIL_FRUSTUM_PORTABLE
+// is set in the environment, which the tests use to check both against the oracle).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#include <immintrin.h>
+#define UNVEIL_AVX512_PRETEST 1
+#endif
+
 namespace unveil {
 
 std::string to_string(PruneMethod m) {
@@ -200,13 +209,14 @@ struct Batch {
   std::vector<double> s, px, py, pz, dsq;
   std::vector<double> kp;  ///< 1: a decision to redo with pair_terms' arithmetic
   std::vector<std::uint32_t> src;  ///< per stored chunk: the binned obstacle of its first lane
+  std::vector<std::uint32_t> redo;  ///< the binned obstacles whose decision is redone exactly
   /// The ray's runs of binned obstacles [b, e), one per grid row its window meets.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> runs;
   std::size_t cap = 0;
   void ensure(std::size_t n) {
     if (n <= cap) return;
     cap = std::max<std::size_t>(n, 2 * cap + 256);
-    for (auto* v : {&s, &px, &py, &pz, &dsq, &kp}) v->resize(cap);
+    for (auto* v : {&s, &px, &py, &pz, &dsq, &kp}) v->resize(cap + kChunk);  // + a compressed store's spill
     src.resize(cap / kChunk + 1);
   }
 };
@@ -263,6 +273,67 @@ long pretest(const double* __restrict ox, const double* __restrict oy, const dou
   return at;
 }
 
+#ifdef UNVEIL_AVX512_PRETEST
+/// pretest() for AVX-512 over all the ray's runs of binned obstacles, with the same decisions
+/// lane by lane (the same expressions on the same values), but the lanes that weights() evaluates
+/// (candidates not flagged) are compressed into consecutive lanes of the outputs, so that its
+/// sqrt, log and division run on the candidates only, and the flagged obstacles are appended to
+/// `redo` (binned index). Returns the number of lanes written. Each compressed store writes a
+/// whole vector: the outputs need kChunk lanes of room past the last one written.
+__attribute__((target("arch=x86-64-v4")))
+long pretest_avx512(const double* __restrict sx, const double* __restrict sy, const double* __restrict sz,
+                    const std::pair<std::uint32_t, std::uint32_t>* runs, std::size_t n_runs, double dx_, double dy_,
+                    double dz_, double len_, const KernelConsts& kc, double* __restrict S, double* __restrict PX,
+                    double* __restrict PY, double* __restrict PZ, double* __restrict DQ,
+                    std::vector<std::uint32_t>& redo) {
+  const __m512d dx = _mm512_set1_pd(dx_), dy = _mm512_set1_pd(dy_), dz = _mm512_set1_pd(dz_);
+  const __m512d len = _mm512_set1_pd(len_), reach = _mm512_set1_pd(kc.reach), reach_sq = _mm512_set1_pd(kc.reach_sq);
+  const __m512d lo_d0 = _mm512_set1_pd(kc.lo_d0), lo_min = _mm512_set1_pd(kc.lo_min);
+  const __m512d hi_min = _mm512_set1_pd(kc.hi_min), on_ray_sq = _mm512_set1_pd(kc.on_ray_sq);
+  const __m512d tiny = _mm512_set1_pd(1e-12), zero = _mm512_setzero_pd();
+  long at = 0;
+  for (std::size_t q = 0; q < n_runs; ++q) {
+    const std::uint32_t b = runs[q].first;
+    const long n = static_cast<long>(runs[q].second - b);
+    const double *ox = sx + b, *oy = sy + b, *oz = sz + b;
+    for (long c = 0; c < n; c += kChunk) {
+      const __mmask8 tail = n - c >= kChunk ? __mmask8(0xFF) : __mmask8((1u << (n - c)) - 1u);
+      const __m512d x = _mm512_loadu_pd(ox + c), y = _mm512_loadu_pd(oy + c), z = _mm512_loadu_pd(oz + c);
+      const __m512d sp = _mm512_fmadd_pd(dz, z, _mm512_fmadd_pd(dy, y, _mm512_mul_pd(dx, x)));  // d'p_o
+      const __m512d qx = _mm512_fmsub_pd(sp, dx, x), qy = _mm512_fmsub_pd(sp, dy, y), qz = _mm512_fmsub_pd(sp, dz, z);
+      const __m512d dq = _mm512_fmadd_pd(qz, qz, _mm512_fmadd_pd(qy, qy, _mm512_mul_pd(qx, qx)));
+      const __m512d e = _mm512_mul_pd(tiny, _mm512_add_pd(_mm512_add_pd(len, _mm512_abs_pd(sp)), reach));
+      const __mmask8 keep = tail & _mm512_cmp_pd_mask(dq, reach_sq, _CMP_LT_OQ) &
+                            _mm512_cmp_pd_mask(sp, _mm512_sub_pd(zero, e), _CMP_GT_OQ) &
+                            _mm512_cmp_pd_mask(sp, _mm512_add_pd(len, e), _CMP_LT_OQ);
+      if (keep == 0) continue;
+      const __mmask8 at_end =
+          _mm512_cmp_pd_mask(sp, e, _CMP_LE_OQ) | _mm512_cmp_pd_mask(sp, _mm512_sub_pd(len, e), _CMP_GE_OQ);
+      // (dq <= hi_d0 holds in every kept lane, as reach^2 < hi_d0: the portable test's d_0 band.)
+      const __mmask8 band = _mm512_cmp_pd_mask(dq, lo_d0, _CMP_GE_OQ) | _mm512_cmp_pd_mask(dq, on_ray_sq, _CMP_LE_OQ) |
+                            (_mm512_cmp_pd_mask(dq, lo_min, _CMP_GE_OQ) & _mm512_cmp_pd_mask(dq, hi_min, _CMP_LE_OQ));
+      const __mmask8 rd = keep & (at_end | band);
+      const __mmask8 fast = keep & __mmask8(~rd);
+      _mm512_storeu_pd(S + at, _mm512_maskz_compress_pd(fast, sp));
+      _mm512_storeu_pd(PX + at, _mm512_maskz_compress_pd(fast, qx));
+      _mm512_storeu_pd(PY + at, _mm512_maskz_compress_pd(fast, qy));
+      _mm512_storeu_pd(PZ + at, _mm512_maskz_compress_pd(fast, qz));
+      _mm512_storeu_pd(DQ + at, _mm512_maskz_compress_pd(fast, dq));
+      at += __builtin_popcount(fast);
+      for (unsigned m = rd; m != 0; m &= m - 1)
+        redo.push_back(b + static_cast<std::uint32_t>(c) + static_cast<std::uint32_t>(__builtin_ctz(m)));
+    }
+  }
+  return at;
+}
+bool cpu_has_avx512() {
+  static const bool yes = __builtin_cpu_supports("x86-64-v4") > 0;
+  return yes;
+}
+#else
+bool cpu_has_avx512() { return false; }
+#endif
+
 /// Phase B (vectorised): eq. (6)-(9), summed factored. The distance is sqrt(DQ) and r_hat of
 /// eq. (6) is clamped to [r_hat_min, d_0]: at DQ = +inf (not a candidate, or redone exactly)
 /// r = d_0, a = 0 and c = 0 / inf = 0 exactly.
@@ -297,7 +368,7 @@ void weights(const double* __restrict S, const double* __restrict PX, const doub
 /// Eq. (6)-(9) for the ray's candidates (buf.runs of the binned obstacles sx, sy, sz), summed
 /// factored into acc (see FactoredAcc). Returns the number of candidates.
 std::size_t evaluate(const Ray& r, const double* sx, const double* sy, const double* sz, const ControlParams& params,
-                     const KernelConsts& kc, Batch& buf, FactoredAcc& acc) {
+                     const KernelConsts& kc, bool avx512, Batch& buf, FactoredAcc& acc) {
   std::size_t lanes = 0, tested = 0;
   for (const auto& [b, e] : buf.runs) {
     tested += e - b;
@@ -305,26 +376,39 @@ std::size_t evaluate(const Ray& r, const double* sx, const double* sy, const dou
   }
   if (lanes == 0) return 0;
   buf.ensure(lanes);
-  double *S = buf.s.data(), *DQ = buf.dsq.data(), *KP = buf.kp.data();
+  buf.redo.clear();
+  double *S = buf.s.data(), *PX = buf.px.data(), *PY = buf.py.data(), *PZ = buf.pz.data(), *DQ = buf.dsq.data();
   const double len = r.len;
-  long at = 0, redo = 0;
-  for (const auto& [b, e] : buf.runs)
-    at += pretest(sx + b, sy + b, sz + b, static_cast<long>(e - b), b, r.d.x(), r.d.y(), r.d.z(), len, kc, S + at,
-                  buf.px.data() + at, buf.py.data() + at, buf.pz.data() + at, DQ + at, KP + at,
-                  buf.src.data() + at / kChunk, &redo);
-  if (redo) {  // the flagged lanes (DQ = +inf: c = 0 in the vector pass), with pair_terms' arithmetic
-    for (long j = 0; j < at; ++j) {
-      if (KP[j] == 0.0) continue;
-      const std::uint32_t t = buf.src[static_cast<std::size_t>(j / kChunk)] + static_cast<std::uint32_t>(j % kChunk);
-      const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
-      const double sp = r.d.dot(p_o);                        // pair_terms' s, eq. (9) condition
-      if (sp > 0.0 && sp < len) add_pair_exact(r, p_o, sp, params, acc);
+  long at = 0;
+#ifdef UNVEIL_AVX512_PRETEST
+  if (avx512) {
+    at = pretest_avx512(sx, sy, sz, buf.runs.data(), buf.runs.size(), r.d.x(), r.d.y(), r.d.z(), len, kc, S, PX, PY,
+                        PZ, DQ, buf.redo);
+    for (; at % kChunk != 0; ++at) {  // a whole last vector for weights(): lanes with c = 0
+      S[at] = PX[at] = PY[at] = PZ[at] = 0.0;
+      DQ[at] = std::numeric_limits<double>::infinity();
     }
+  }
+#endif
+  if (!avx512) {
+    long flagged = 0;
+    double* KP = buf.kp.data();
+    for (const auto& [b, e] : buf.runs)
+      at += pretest(sx + b, sy + b, sz + b, static_cast<long>(e - b), b, r.d.x(), r.d.y(), r.d.z(), len, kc, S + at,
+                    PX + at, PY + at, PZ + at, DQ + at, KP + at, buf.src.data() + at / kChunk, &flagged);
+    if (flagged)
+      for (long j = 0; j < at; ++j)
+        if (KP[j] != 0.0)
+          buf.redo.push_back(buf.src[static_cast<std::size_t>(j / kChunk)] + static_cast<std::uint32_t>(j % kChunk));
+  }
+  for (std::uint32_t t : buf.redo) {  // the flagged obstacles (none in the lanes below), with pair_terms' arithmetic
+    const Eigen::Vector3d p_o(sx[t], sy[t], sz[t]);
+    const double sp = r.d.dot(p_o);                          // pair_terms' s, eq. (9) condition
+    if (sp > 0.0 && sp < len) add_pair_exact(r, p_o, sp, params, acc);
   }
   double sum[3];
   long counts[3];
-  weights(S, buf.px.data(), buf.py.data(), buf.pz.data(), DQ, at, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.lever_min,
-          kc.two_log_d0, sum, counts);
+  weights(S, PX, PY, PZ, DQ, at, len, kc.d_c, kc.d_0, kc.r_hat_min, kc.lever_min, kc.two_log_d0, sum, counts);
   acc.sum += Eigen::Vector3d(sum[0], sum[1], sum[2]);
   acc.pairs += static_cast<std::size_t>(counts[0]);
   acc.r_hat_clamped += static_cast<std::size_t>(counts[1]);
@@ -649,6 +733,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
 
   const long nr = static_cast<long>(regular.size());
   const KernelConsts kc(params);
+  const bool avx512 = cpu_has_avx512() && std::getenv("UNVEIL_FRUSTUM_PORTABLE") == nullptr;
   std::size_t tested_total = 0;
 #pragma omp parallel num_threads(threads) reduction(+ : tested_total)
   {
@@ -689,7 +774,7 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
           if (e > b) buf.runs.emplace_back(b, e);
         }
       }
-      tested += evaluate(r, sx.data(), sy.data(), sz.data(), params, kc, buf, a);
+      tested += evaluate(r, sx.data(), sy.data(), sz.data(), params, kc, avx512, buf, a);
       for (std::uint32_t j : near) {
         const Eigen::Vector3d& p_o = obs[j];
         add_pair_fast(r, p_o.x(), p_o.y(), p_o.z(), params, kc, a);
