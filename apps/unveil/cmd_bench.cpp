@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
@@ -42,11 +43,12 @@ double median(std::vector<double> t) {
 /// Median wall time [ms]; `cpu_ms` gets the median CPU time of the calling thread, which on one
 /// thread is the work itself, without the waits of a machine shared with other jobs.
 template <typename F>
-double median_ms(int reps, F&& f, double* cpu_ms = nullptr) {
+double median_ms(int reps, F&& f, double* cpu_ms = nullptr, const std::function<void()>& before = {}) {
   std::vector<double> t, c;
   t.reserve(reps);
   f();  // warm-up (page faults, caches, OpenMP pool)
   for (int r = 0; r < reps; ++r) {
+    if (before) before();  // untimed
     const double c0 = thread_cpu_ms();
     const auto a = std::chrono::steady_clock::now();
     f();
@@ -131,18 +133,57 @@ int run(const Options& o) {
     return frame_pipeline(full, p_r, 1, seg, control).pairs;
   });
 
-  // Growth: the 5x pipeline on frames rendered at 1/4 .. 4 times the pixel count.
+  // Growth: the 5x pipeline on frames rendered at 1/4 .. 4 times the pixel count (the same field
+  // of view, denser). Warm: the same frame again and again, as above; a 1x frame (29 MB) stays in
+  // this machine's last-level cache and a 4x one (118 MB) does not. Cold: the caches flushed before
+  // each repetition by reading a 256 MB buffer, as for a new camera frame. Beside them, the v_c2
+  // part (frustum) and the memory floor: a read of the bytes the front end must read (every 5th
+  // point), each warm.
+  struct Growth {
+    std::size_t points = 0, pairs = 0;
+    double ms = 0.0, ms_cold = 0.0, v_c2_ms = 0.0, read_ms = 0.0;
+  };
   nlohmann::json scaling = nlohmann::json::array();
-  std::vector<std::pair<std::size_t, double>> growth;
+  std::vector<Growth> growth;
   if (!o.no_scaling) {
     omp_set_num_threads(2);
+    std::vector<std::uint64_t> flush_buf((256u << 20) / sizeof(std::uint64_t), 1);
+    volatile std::uint64_t flush_sink = 0;
+    const std::function<void()> flush = [&] {
+      std::uint64_t acc = 0;
+      for (std::size_t k = 0; k < flush_buf.size(); k += 8) acc += flush_buf[k];  // one read per 64-byte line
+      flush_sink = flush_sink + acc;
+    };
     for (double f : {0.25, 0.5, 1.0, 2.0, 4.0}) {
       const BenchFrame bf = f == 1.0 ? frame : render_bench_frame(frame.seed, o.distance, std::sqrt(f));
-      const double ms = median_ms(o.reps, [&] { return frame_pipeline(bf.full, bf.p_r, 5, seg, control).pairs; });
+      Growth g;
+      g.points = bf.full.size();
+      auto pipeline = [&] { return frame_pipeline(bf.full, bf.p_r, 5, seg, control).pairs; };
+      g.ms = median_ms(o.reps, pipeline);
+      g.ms_cold = median_ms(o.reps, pipeline, nullptr, flush);
       const ControlOutput out = frame_pipeline(bf.full, bf.p_r, 5, seg, control);
-      scaling.push_back({{"points", bf.full.size()}, {"ms", ms}, {"n", out.n}, {"m", out.m}, {"pairs", out.pairs}});
-      growth.emplace_back(bf.full.size(), ms);
-      std::cerr << "  scaling x" << f << ": " << bf.full.size() << " points, " << ms << " ms, pairs " << out.pairs << "\n";
+      g.pairs = out.pairs;
+      const LabeledPoints pts = classify_frame(bf.full, 5, seg);
+      g.v_c2_ms = median_ms(o.reps, [&] {
+        return unveil_velocity_pruned(pts.ooi, pts.obstacles, control, PruneMethod::frustum).pairs;
+      });
+      const Point* src = bf.full.points.data();
+      const std::size_t count = bf.full.size() / 5;
+      volatile float read_sink = 0.0f;
+      g.read_ms = median_ms(o.reps, [&] {
+        float acc = 0.0f;
+#pragma omp parallel for reduction(+ : acc) schedule(static)
+        for (long k = 0; k < static_cast<long>(count); ++k) {
+          const Point& p = src[static_cast<std::size_t>(k) * 5];
+          acc += p.x + p.y + p.z + static_cast<float>(p.r);
+        }
+        read_sink = read_sink + acc;
+      });
+      scaling.push_back({{"points", g.points}, {"ms", g.ms}, {"ms_cold", g.ms_cold}, {"v_c2_ms", g.v_c2_ms},
+                         {"read_ms", g.read_ms}, {"n", out.n}, {"m", out.m}, {"pairs", out.pairs}});
+      growth.push_back(g);
+      std::cerr << "  scaling x" << f << ": " << g.points << " points, " << g.ms << " ms (cold " << g.ms_cold
+                << "), v_c2 " << g.v_c2_ms << " ms, read " << g.read_ms << " ms, pairs " << out.pairs << "\n";
     }
   }
 
@@ -195,13 +236,22 @@ int run(const Options& o) {
   std::printf("\npairs: 5x %zu (brute %zu), full %zu; brute / frustum on 5x: %.0fx (1 thread), %.0fx (2 threads)\n",
               r5.pairs, r5_brute.pairs, rfull.pairs, brute5.ms_1t / fr5.ms_1t, brute5.ms_2t / fr5.ms_2t);
   if (!growth.empty()) {
-    std::printf("\n| %-34s | %10s | %12s | %8s |\n", "5x pipeline, 2 threads, frame of", "points", "median", "vs 1x");
-    std::printf("|%s|%s|%s|%s|\n", std::string(36, '-').c_str(), std::string(12, '-').c_str(),
-                std::string(14, '-').c_str(), std::string(10, '-').c_str());
+    std::printf("\n5x pipeline on 2 threads; warm: the same frame again; cold: caches flushed before each run; "
+                "v_c2 and the read of every 5th point warm\n");
+    std::printf("| %-16s | %8s | %8s | %10s | %6s | %10s | %6s | %10s | %6s | %10s | %6s |\n", "frame of", "points",
+                "pairs", "warm", "vs 1x", "cold", "vs 1x", "v_c2", "vs 1x", "read", "vs 1x");
+    std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(18, '-').c_str(), std::string(10, '-').c_str(),
+                std::string(10, '-').c_str(), std::string(12, '-').c_str(), std::string(8, '-').c_str(),
+                std::string(12, '-').c_str(), std::string(8, '-').c_str(), std::string(12, '-').c_str(),
+                std::string(8, '-').c_str(), std::string(12, '-').c_str(), std::string(8, '-').c_str());
     const char* names[] = {"1/4 x 1280x720", "1/2 x", "1 x (1280x720)", "2 x", "4 x"};
-    for (std::size_t k = 0; k < growth.size(); ++k)
-      std::printf("| %-34s | %10zu | %9.3f ms | %7.2fx |\n", names[k], growth[k].first, growth[k].second,
-                  growth[k].second / growth[2].second);
+    const Growth& one = growth[2];
+    for (std::size_t k = 0; k < growth.size(); ++k) {
+      const Growth& g = growth[k];
+      std::printf("| %-16s | %8zu | %8zu | %7.3f ms | %5.2fx | %7.3f ms | %5.2fx | %7.3f ms | %5.2fx | %7.3f ms | %5.2fx |\n",
+                  names[k], g.points, g.pairs, g.ms, g.ms / one.ms, g.ms_cold, g.ms_cold / one.ms_cold, g.v_c2_ms,
+                  g.v_c2_ms / one.v_c2_ms, g.read_ms, g.read_ms / one.read_ms);
+    }
   }
   return 0;
 }
@@ -218,7 +268,7 @@ const Registrar reg("bench",
                                      "repetitions of brute-force v_c2 on the full frame (0: skip; it takes seconds)");
                       sub.add_option("--seed", o->seed, "first vine scene seed tried (a partly occluded stalk is searched from it)");
                       sub.add_option("--distance", o->distance, "camera to stalk distance [m], 0.3-0.5");
-                      sub.add_flag("--no-scaling", o->no_scaling, "skip the growth measurement (1/4 .. 4x points)");
+                      sub.add_flag("--no-scaling", o->no_scaling, "skip the growth measurement (1/4 .. 4x points; warm, cold, v_c2 and memory read)");
                       return [o] { return run(*o); };
                     });
 
