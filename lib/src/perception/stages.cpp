@@ -157,11 +157,6 @@ std::string HsvThresholds::validate() const {
   return {};
 }
 
-bool HsvThresholds::selects(int h, int s, int v) const {
-  const bool hue_ok = hue_lo <= hue_hi ? (h >= hue_lo && h <= hue_hi) : (h >= hue_lo || h <= hue_hi);
-  return hue_ok && s >= sat_lo && s <= sat_hi && v >= val_lo && v <= val_hi;
-}
-
 std::string SegmentParams::validate() const {
   const std::string e = hsv.validate();
   if (!e.empty()) return e;
@@ -248,6 +243,7 @@ Cloud segment(Cloud in, const SegmentParams& params, SegmentStats* stats) {
 }
 
 LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams& params, SegmentStats* stats) {
+  constexpr std::size_t kPrefetch = 16;  ///< points ahead
   require_every(every);
   require_valid(params);
   const HsvThresholds th = params.hsv;
@@ -260,6 +256,7 @@ LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams&
   const int threads = count < 8192 ? 1 : max_threads;
   std::vector<LabeledPoints> part(threads);
   std::vector<std::size_t> n_far(threads, 0);
+  LabeledPoints out;
   constexpr std::size_t kChunk = 4096;
 #pragma omp parallel num_threads(threads)
   {
@@ -277,6 +274,7 @@ LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams&
       std::size_t nv = 0;
       for (std::size_t q = 0; q < len; ++q) {
         const std::size_t at = (k0 + q) * step;
+        __builtin_prefetch(src + at + kPrefetch * step);  // a strided read: ask for the line early
         const Point& p = src[at];
         if (!is_valid(p)) continue;  // undersample drops it
         px[3 * nv] = p.b;
@@ -300,21 +298,25 @@ LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams&
       }
     }
     n_far[t] = far;
+    if (threads > 1) {  // the parts joined in thread order (= frame order), each thread copying its own
+#pragma omp barrier
+#pragma omp single
+      {
+        std::size_t n_ooi = 0, n_obs = 0;
+        for (const LabeledPoints& lp : part) { n_ooi += lp.ooi.size(); n_obs += lp.obstacles.size(); }
+        out.ooi.resize(n_ooi);
+        out.obstacles.resize(n_obs);
+      }  // implicit barrier
+      std::size_t at_ooi = 0, at_obs = 0;
+      for (int u = 0; u < t; ++u) { at_ooi += part[u].ooi.size(); at_obs += part[u].obstacles.size(); }
+      std::copy(mine.ooi.begin(), mine.ooi.end(), out.ooi.begin() + static_cast<std::ptrdiff_t>(at_ooi));
+      std::copy(mine.obstacles.begin(), mine.obstacles.end(), out.obstacles.begin() + static_cast<std::ptrdiff_t>(at_obs));
+    }
   }
-  if (threads == 1) {
-    if (stats) *stats = {part[0].ooi.size(), part[0].obstacles.size(), n_far[0]};
-    return std::move(part[0]);
-  }
-  LabeledPoints out;
-  std::size_t n_ooi = 0, n_obs = 0, far = 0;
-  for (int t = 0; t < threads; ++t) { n_ooi += part[t].ooi.size(); n_obs += part[t].obstacles.size(); far += n_far[t]; }
-  out.ooi.reserve(n_ooi);
-  out.obstacles.reserve(n_obs);
-  for (int t = 0; t < threads; ++t) {  // thread order = frame order
-    out.ooi.insert(out.ooi.end(), part[t].ooi.begin(), part[t].ooi.end());
-    out.obstacles.insert(out.obstacles.end(), part[t].obstacles.begin(), part[t].obstacles.end());
-  }
-  if (stats) *stats = {n_ooi, n_obs, far};
+  std::size_t far = 0;
+  for (std::size_t f : n_far) far += f;
+  if (threads == 1) out = std::move(part[0]);
+  if (stats) *stats = {out.ooi.size(), out.obstacles.size(), far};
   return out;
 }
 

@@ -45,8 +45,11 @@ struct HsvThresholds {
   int val_lo = 60, val_hi = 255;
   /// Empty when usable; else one line naming the field and the bad value.
   std::string validate() const;
-  /// Whether an OpenCV HSV triple (H 0-180) passes.
-  bool selects(int h, int s, int v) const;
+  /// Whether an OpenCV HSV triple (H 0-180) passes. Inline: it is called once per point.
+  bool selects(int h, int s, int v) const {
+    const bool hue_ok = hue_lo <= hue_hi ? (h >= hue_lo && h <= hue_hi) : (h >= hue_lo || h <= hue_hi);
+    return hue_ok && s >= sat_lo && s <= sat_hi && v >= val_lo && v <= val_hi;
+  }
 };
 
 struct SegmentParams {
