@@ -2,6 +2,9 @@
 // rendered vine frames (medians), for the 5x-undersampled and the full-resolution frame.
 #include <omp.h>
 #include <time.h>
+#if defined(__x86_64__)
+#include <emmintrin.h>  // _mm_clflush
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -135,10 +138,11 @@ int run(const Options& o) {
 
   // Growth: the 5x pipeline on frames rendered at 1/4 .. 4 times the pixel count (the same field
   // of view, denser). Warm: the same frame again and again, as above; a 1x frame (29 MB) stays in
-  // this machine's last-level cache and a 4x one (118 MB) does not. Cold: the caches flushed before
-  // each repetition by reading a 256 MB buffer, as for a new camera frame. Beside them, the v_c2
-  // part (frustum) and the memory floor: a read of the bytes the front end must read (every 5th
-  // point), each warm.
+  // this machine's last-level cache and a 4x one (118 MB) does not. Cold: the frame's cache lines
+  // evicted before each repetition (clflush on x86-64; elsewhere by reading a 256 MB buffer), so
+  // that it is read from memory, as a new camera frame would be. Beside them, the v_c2 part
+  // (frustum) and the memory floor: a read of the bytes the front end must read (every 5th point),
+  // each warm.
   struct Growth {
     std::size_t points = 0, pairs = 0;
     double ms = 0.0, ms_cold = 0.0, v_c2_ms = 0.0, read_ms = 0.0;
@@ -147,12 +151,22 @@ int run(const Options& o) {
   std::vector<Growth> growth;
   if (!o.no_scaling) {
     omp_set_num_threads(2);
-    std::vector<std::uint64_t> flush_buf((256u << 20) / sizeof(std::uint64_t), 1);
+#if !defined(__x86_64__)
+    std::vector<std::uint64_t> flush_buf((256u << 20) / sizeof(std::uint64_t), 1);  // evicts everything: pessimistic
     volatile std::uint64_t flush_sink = 0;
+#endif
+    const Cloud* flushed = nullptr;  // the frame the next flush() evicts
     const std::function<void()> flush = [&] {
+#if defined(__x86_64__)
+      const char* p = reinterpret_cast<const char*>(flushed->points.data());
+      const std::size_t bytes = flushed->points.size() * sizeof(Point);
+      for (std::size_t off = 0; off < bytes; off += 64) _mm_clflush(p + off);
+      _mm_mfence();
+#else
       std::uint64_t acc = 0;
       for (std::size_t k = 0; k < flush_buf.size(); k += 8) acc += flush_buf[k];  // one read per 64-byte line
       flush_sink = flush_sink + acc;
+#endif
     };
     for (double f : {0.25, 0.5, 1.0, 2.0, 4.0}) {
       const BenchFrame bf = f == 1.0 ? frame : render_bench_frame(frame.seed, o.distance, std::sqrt(f));
@@ -160,6 +174,7 @@ int run(const Options& o) {
       g.points = bf.full.size();
       auto pipeline = [&] { return frame_pipeline(bf.full, bf.p_r, 5, seg, control).pairs; };
       g.ms = median_ms(o.reps, pipeline);
+      flushed = &bf.full;
       g.ms_cold = median_ms(o.reps, pipeline, nullptr, flush);
       const ControlOutput out = frame_pipeline(bf.full, bf.p_r, 5, seg, control);
       g.pairs = out.pairs;
@@ -236,7 +251,7 @@ int run(const Options& o) {
   std::printf("\npairs: 5x %zu (brute %zu), full %zu; brute / frustum on 5x: %.0fx (1 thread), %.0fx (2 threads)\n",
               r5.pairs, r5_brute.pairs, rfull.pairs, brute5.ms_1t / fr5.ms_1t, brute5.ms_2t / fr5.ms_2t);
   if (!growth.empty()) {
-    std::printf("\n5x pipeline on 2 threads; warm: the same frame again; cold: caches flushed before each run; "
+    std::printf("\n5x pipeline on 2 threads; warm: the same frame again; cold: the frame evicted from the caches before each run; "
                 "v_c2 and the read of every 5th point warm\n");
     std::printf("| %-16s | %8s | %8s | %10s | %6s | %10s | %6s | %10s | %6s | %10s | %6s |\n", "frame of", "points",
                 "pairs", "warm", "vs 1x", "cold", "vs 1x", "v_c2", "vs 1x", "read", "vs 1x");
