@@ -63,6 +63,32 @@ double median_ms(int reps, F&& f, double* cpu_ms = nullptr, const std::function<
   return median(t);
 }
 
+/// Medians [ms] of a and b timed in turn: each repetition of a is followed by reps_b / reps_a of
+/// b, so that the drift of a shared machine's speed (tens of percent over seconds here) affects
+/// both alike and their ratio stays meaningful. `cpu_a`, `cpu_b` get the calling thread's CPU times.
+template <typename A, typename B>
+std::pair<double, double> interleaved_ms(int reps_a, A&& a, int reps_b, B&& b, double* cpu_a, double* cpu_b) {
+  std::vector<double> ta, tb, ca, cb;
+  a();  // warm-up
+  b();
+  const int per = std::max(1, reps_b / std::max(1, reps_a));
+  auto time = [](auto&& f, std::vector<double>& t, std::vector<double>& c) {
+    const double c0 = thread_cpu_ms();
+    const auto s = std::chrono::steady_clock::now();
+    f();
+    const auto e = std::chrono::steady_clock::now();
+    c.push_back(thread_cpu_ms() - c0);
+    t.push_back(std::chrono::duration<double, std::milli>(e - s).count());
+  };
+  for (int r = 0; r < reps_a || static_cast<int>(tb.size()) < reps_b; ++r) {
+    if (r < reps_a) time(a, ta, ca);
+    for (int k = 0; k < per && static_cast<int>(tb.size()) < reps_b; ++k) time(b, tb, cb);
+  }
+  *cpu_a = median(ca);
+  *cpu_b = median(cb);
+  return {median(ta), median(tb)};
+}
+
 struct Row {
   std::string what;
   std::string points;
@@ -107,15 +133,25 @@ int run(const Options& o) {
   both("voxel --leaf 0.005 (5x)", n5, std::max(5, o.reps / 5), [&] { return voxel(under, 0.005).size(); });
   UnveilResult r5, r5_brute, rfull, rfull_brute;
   const std::string nm5 = "n " + std::to_string(pts5.ooi.size()) + ", m " + std::to_string(pts5.obstacles.size());
-  const Row brute5 = both("v_c2 brute (5x)", nm5, o.brute_reps, [&] {
-    r5_brute = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::brute);
-  });
+  // Brute force and frustum, whose ratio is a target, timed in turn (interleaved_ms).
+  Row brute5{"v_c2 brute (5x)", nm5}, fr5{"v_c2 frustum (5x)", nm5};
+  for (int t : {1, 2}) {
+    omp_set_num_threads(t);
+    double cb = 0.0, cf = 0.0;
+    const auto [b, f] = interleaved_ms(
+        o.brute_reps, [&] { r5_brute = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::brute); },
+        o.reps, [&] { r5 = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::frustum); }, &cb, &cf);
+    (t == 1 ? brute5.ms_1t : brute5.ms_2t) = b;
+    (t == 1 ? fr5.ms_1t : fr5.ms_2t) = f;
+    if (t == 1) { brute5.cpu_1t = cb; fr5.cpu_1t = cf; }
+  }
+  rows.push_back(brute5);
+  std::cerr << "  v_c2 brute (5x): " << brute5.ms_1t << " ms (1 thread), " << brute5.ms_2t << " ms (2 threads)\n";
   const Row kd5 = both("v_c2 kdtree (5x)", nm5, o.reps, [&] {
     return unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::kdtree).pairs;
   });
-  const Row fr5 = both("v_c2 frustum (5x)", nm5, o.reps, [&] {
-    r5 = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::frustum);
-  });
+  rows.push_back(fr5);
+  std::cerr << "  v_c2 frustum (5x): " << fr5.ms_1t << " ms (1 thread), " << fr5.ms_2t << " ms (2 threads)\n";
   if (r5.pairs != r5_brute.pairs) throw Error("frustum and brute force disagree on the pairs (5x)");
   const Row pipe5 = both("pipeline 5x: undersample, segment, prune, v_c2", nfull, o.reps, [&] {
     return frame_pipeline(full, p_r, 5, seg, control).pairs;
