@@ -43,6 +43,17 @@ double median(std::vector<double> t) {
   return t[t.size() / 2];
 }
 
+/// Runs f once, appending its wall time [ms] to t and the calling thread's CPU time to c.
+template <typename F>
+void time_once(F&& f, std::vector<double>& t, std::vector<double>& c) {
+  const double c0 = thread_cpu_ms();
+  const auto a = std::chrono::steady_clock::now();
+  f();
+  const auto b = std::chrono::steady_clock::now();
+  c.push_back(thread_cpu_ms() - c0);
+  t.push_back(std::chrono::duration<double, std::milli>(b - a).count());
+}
+
 /// Median wall time [ms]; `cpu_ms` gets the median CPU time of the calling thread, which on one
 /// thread is the work itself, without the waits of a machine shared with other jobs.
 template <typename F>
@@ -52,12 +63,7 @@ double median_ms(int reps, F&& f, double* cpu_ms = nullptr, const std::function<
   f();  // warm-up (page faults, caches, OpenMP pool)
   for (int r = 0; r < reps; ++r) {
     if (before) before();  // untimed
-    const double c0 = thread_cpu_ms();
-    const auto a = std::chrono::steady_clock::now();
-    f();
-    const auto b = std::chrono::steady_clock::now();
-    c.push_back(thread_cpu_ms() - c0);
-    t.push_back(std::chrono::duration<double, std::milli>(b - a).count());
+    time_once(f, t, c);
   }
   if (cpu_ms) *cpu_ms = median(c);
   return median(t);
@@ -72,17 +78,9 @@ std::pair<double, double> interleaved_ms(int reps_a, A&& a, int reps_b, B&& b, d
   a();  // warm-up
   b();
   const int per = std::max(1, reps_b / std::max(1, reps_a));
-  auto time = [](auto&& f, std::vector<double>& t, std::vector<double>& c) {
-    const double c0 = thread_cpu_ms();
-    const auto s = std::chrono::steady_clock::now();
-    f();
-    const auto e = std::chrono::steady_clock::now();
-    c.push_back(thread_cpu_ms() - c0);
-    t.push_back(std::chrono::duration<double, std::milli>(e - s).count());
-  };
   for (int r = 0; r < reps_a || static_cast<int>(tb.size()) < reps_b; ++r) {
-    if (r < reps_a) time(a, ta, ca);
-    for (int k = 0; k < per && static_cast<int>(tb.size()) < reps_b; ++k) time(b, tb, cb);
+    if (r < reps_a) time_once(a, ta, ca);
+    for (int k = 0; k < per && static_cast<int>(tb.size()) < reps_b; ++k) time_once(b, tb, cb);
   }
   *cpu_a = median(ca);
   *cpu_b = median(cb);
