@@ -181,17 +181,17 @@ TEST_CASE("prune: obstacles at the ends of the segment decide like the oracle", 
     obs.push_back(ooi[0] * 1e-13);                             // next to the camera, on the ray
     obs.push_back(ooi[0] * (1.0 - 1e-16));
     const unveil::UnveilResult oracle = unveil::unveil_velocity_brute(ooi, obs, p);
-    for (PruneMethod m : unveil::all_prune_methods()) {
-      INFO("trial " << trial << ", method " << unveil::to_string(m));
-      const unveil::UnveilResult r = unveil::unveil_velocity_pruned(ooi, obs, p, m, 1);
+    auto check = [&](const unveil::UnveilResult& r) {
       CHECK(r.pairs == oracle.pairs);
       CHECK(r.lever_clamped == oracle.lever_clamped);
       CHECK((r.v_c2 - oracle.v_c2).norm() <= 1e-12 * oracle.v_c2.norm());
+    };
+    for (PruneMethod m : unveil::all_prune_methods()) {
+      INFO("trial " << trial << ", method " << unveil::to_string(m));
+      check(unveil::unveil_velocity_pruned(ooi, obs, p, m, 1));
     }
-    const unveil::UnveilResult r = frustum_portable(ooi, obs, p, 1);
-    CHECK(r.pairs == oracle.pairs);
-    CHECK(r.lever_clamped == oracle.lever_clamped);
-    CHECK((r.v_c2 - oracle.v_c2).norm() <= 1e-12 * oracle.v_c2.norm());
+    INFO("trial " << trial << ", frustum, portable pre-test");
+    check(frustum_portable(ooi, obs, p, 1));
   }
 }
 

@@ -210,12 +210,12 @@ int run(const Options& o) {
       g.ms = median_ms(o.reps, pipeline);
       flushed = &bf.full;
       g.ms_cold = median_ms(o.reps, pipeline, nullptr, flush);
-      const ControlOutput out = frame_pipeline(bf.full, bf.p_r, 5, seg, control);
-      g.pairs = out.pairs;
       const LabeledPoints pts = classify_frame(bf.full, 5, seg);
+      UnveilResult out;  // the pipeline's v_c2 part: its n, m and pairs are the pipeline's
       g.v_c2_ms = median_ms(o.reps, [&] {
-        return unveil_velocity_pruned(pts.ooi, pts.obstacles, control, PruneMethod::frustum).pairs;
+        out = unveil_velocity_pruned(pts.ooi, pts.obstacles, control, PruneMethod::frustum);
       });
+      g.pairs = out.pairs;
       const Point* src = bf.full.points.data();
       const std::size_t count = bf.full.size() / 5;
       volatile float read_sink = 0.0f;
