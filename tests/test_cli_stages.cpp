@@ -213,3 +213,24 @@ TEST_CASE("cli bench: --json has the keys of issue 4", "[cli][stage][bench]") {
   CHECK(j["n_5x"].get<int>() > 0);
   CHECK(j["pairs_5x"].get<int>() > 0);
 }
+
+TEST_CASE("cli bench: the growth rows cover 1/4 .. 4x points, the 1x row is the 5x frame's", "[cli][stage][bench]") {
+  const test::RunResult r = test::run_unveil("bench --json --reps 1 --brute-reps 1 --brute-reps-full 0");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& s = j["scaling"];
+  REQUIRE(s.size() == 5);
+  const double one = s[2]["points"].get<double>();
+  const double factors[] = {0.25, 0.5, 1.0, 2.0, 4.0};
+  for (std::size_t k = 0; k < 5; ++k) {
+    INFO("row " << k);
+    CHECK(s[k]["points"].get<double>() == Approx(factors[k] * one).epsilon(0.01));
+    for (const char* key : {"ms", "ms_cold", "v_c2_ms", "read_ms"}) CHECK(s[k][key].get<double>() > 0.0);
+    if (k > 0) CHECK(s[k]["pairs"].get<std::size_t>() > s[k - 1]["pairs"].get<std::size_t>());
+  }
+  // The 1x row is the frame of the other rows: the same n, m and pairs as the 5x v_c2.
+  CHECK(s[2]["n"] == j["n_5x"]);
+  CHECK(s[2]["m"] == j["m_5x"]);
+  CHECK(s[2]["pairs"] == j["pairs_5x"]);
+}

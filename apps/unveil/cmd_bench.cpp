@@ -57,14 +57,11 @@ void time_once(F&& f, std::vector<double>& t, std::vector<double>& c) {
 /// Median wall time [ms]; `cpu_ms` gets the median CPU time of the calling thread, which on one
 /// thread is the work itself, without the waits of a machine shared with other jobs.
 template <typename F>
-double median_ms(int reps, F&& f, double* cpu_ms = nullptr, const std::function<void()>& before = {}) {
+double median_ms(int reps, F&& f, double* cpu_ms = nullptr) {
   std::vector<double> t, c;
   t.reserve(reps);
   f();  // warm-up (page faults, caches, OpenMP pool)
-  for (int r = 0; r < reps; ++r) {
-    if (before) before();  // untimed
-    time_once(f, t, c);
-  }
+  for (int r = 0; r < reps; ++r) time_once(f, t, c);
   if (cpu_ms) *cpu_ms = median(c);
   return median(t);
 }
@@ -85,6 +82,27 @@ std::pair<double, double> interleaved_ms(int reps_a, A&& a, int reps_b, B&& b, d
   *cpu_a = median(ca);
   *cpu_b = median(cb);
   return {median(ta), median(tb)};
+}
+
+/// Medians [ms] of each of fs, timed in rounds, so that the drift of the machine's speed affects
+/// all alike and the ratios between them stay meaningful (as in interleaved_ms). A round runs each
+/// fs[k] in turn, `block` timed runs of it after one untimed run (warm: its data cached by the run
+/// before, as in a repeated run); with `before` (block 1), before[k] runs untimed before each timed
+/// run of fs[k] instead, e.g. to evict its data (cold).
+std::vector<double> round_robin_ms(int reps, const std::vector<std::function<void()>>& fs, int block,
+                                   const std::vector<std::function<void()>>& before = {}) {
+  std::vector<std::vector<double>> t(fs.size()), c(fs.size());
+  while (static_cast<int>(t.back().size()) < reps)
+    for (std::size_t k = 0; k < fs.size(); ++k) {
+      if (before.empty()) fs[k]();
+      for (int q = 0; q < block && static_cast<int>(t[k].size()) < reps; ++q) {
+        if (!before.empty()) before[k]();
+        time_once(fs[k], t[k], c[k]);
+      }
+    }
+  std::vector<double> out;
+  for (const auto& tk : t) out.push_back(median(tk));
+  return out;
 }
 
 struct Row {
@@ -171,12 +189,14 @@ int run(const Options& o) {
   });
 
   // Growth: the 5x pipeline on frames rendered at 1/4 .. 4 times the pixel count (the same field
-  // of view, denser). Warm: the same frame again and again, as above; a 1x frame (29 MB) stays in
-  // this machine's last-level cache and a 4x one (118 MB) does not. Cold: the frame's cache lines
-  // evicted before each repetition (clflush on x86-64; elsewhere by reading a 256 MB buffer), so
-  // that it is read from memory, as a new camera frame would be. Beside them, the v_c2 part
-  // (frustum) and the memory floor: a read of the bytes the front end must read (every 5th point),
-  // each warm.
+  // of view, denser). The five frames are timed in rounds (round_robin_ms), so that their ratios to
+  // the 1x frame do not carry the machine's drift between one frame's runs and the next's.
+  // Warm: runs of the same frame in a row (blocks of 10), as in the rows above; a 1x frame
+  // (29 MB) stays in this machine's last-level cache and a 4x one (118 MB) does not. Cold: the
+  // frame's cache lines evicted before each run (clflush on x86-64; elsewhere by reading a 256 MB
+  // buffer), so that it is read from memory, as a new camera frame would be. Beside them, the v_c2
+  // part (frustum) and the memory floor: a read of the bytes the front end must read (every 5th
+  // point), each warm.
   struct Growth {
     std::size_t points = 0, pairs = 0;
     double ms = 0.0, ms_cold = 0.0, v_c2_ms = 0.0, read_ms = 0.0;
@@ -189,49 +209,67 @@ int run(const Options& o) {
     std::vector<std::uint64_t> flush_buf((256u << 20) / sizeof(std::uint64_t), 1);  // evicts everything: pessimistic
     volatile std::uint64_t flush_sink = 0;
 #endif
-    const Cloud* flushed = nullptr;  // the frame the next flush() evicts
-    const std::function<void()> flush = [&] {
+    const std::vector<double> factors = {0.25, 0.5, 1.0, 2.0, 4.0};
+    std::vector<BenchFrame> frames;
+    std::vector<LabeledPoints> classified;
+    for (double f : factors) {
+      frames.push_back(f == 1.0 ? frame : render_bench_frame(frame.seed, o.distance, std::sqrt(f)));
+      classified.push_back(classify_frame(frames.back().full, 5, seg));
+    }
+    const std::size_t nf = frames.size();
+    std::vector<UnveilResult> v_c2_out(nf);  // the pipeline's v_c2 part: its n, m and pairs are the pipeline's
+    volatile float read_sink = 0.0f;
+    std::vector<std::function<void()>> pipeline(nf), flush(nf), v_c2(nf), read(nf);
+    for (std::size_t k = 0; k < nf; ++k) {
+      const BenchFrame& bf = frames[k];
+      const LabeledPoints& pts = classified[k];
+      pipeline[k] = [&] { frame_pipeline(bf.full, bf.p_r, 5, seg, control); };
+      flush[k] = [&] {
 #if defined(__x86_64__)
-      const char* p = reinterpret_cast<const char*>(flushed->points.data());
-      const std::size_t bytes = flushed->points.size() * sizeof(Point);
-      for (std::size_t off = 0; off < bytes; off += 64) _mm_clflush(p + off);
-      _mm_mfence();
+        const char* p = reinterpret_cast<const char*>(bf.full.points.data());
+        const std::size_t bytes = bf.full.points.size() * sizeof(Point);
+        for (std::size_t off = 0; off < bytes; off += 64) _mm_clflush(p + off);
+        _mm_mfence();
 #else
-      std::uint64_t acc = 0;
-      for (std::size_t k = 0; k < flush_buf.size(); k += 8) acc += flush_buf[k];  // one read per 64-byte line
-      flush_sink = flush_sink + acc;
+        std::uint64_t acc = 0;
+        for (std::size_t q = 0; q < flush_buf.size(); q += 8) acc += flush_buf[q];  // one read per 64-byte line
+        flush_sink = flush_sink + acc;
 #endif
-    };
-    for (double f : {0.25, 0.5, 1.0, 2.0, 4.0}) {
-      const BenchFrame bf = f == 1.0 ? frame : render_bench_frame(frame.seed, o.distance, std::sqrt(f));
-      Growth g;
-      g.points = bf.full.size();
-      auto pipeline = [&] { return frame_pipeline(bf.full, bf.p_r, 5, seg, control).pairs; };
-      g.ms = median_ms(o.reps, pipeline);
-      flushed = &bf.full;
-      g.ms_cold = median_ms(o.reps, pipeline, nullptr, flush);
-      const LabeledPoints pts = classify_frame(bf.full, 5, seg);
-      UnveilResult out;  // the pipeline's v_c2 part: its n, m and pairs are the pipeline's
-      g.v_c2_ms = median_ms(o.reps, [&] {
+      };
+      UnveilResult& out = v_c2_out[k];
+      v_c2[k] = [&] {
         out = unveil_velocity_pruned(pts.ooi, pts.obstacles, control, PruneMethod::frustum);
-      });
-      g.pairs = out.pairs;
-      const Point* src = bf.full.points.data();
-      const std::size_t count = bf.full.size() / 5;
-      volatile float read_sink = 0.0f;
-      g.read_ms = median_ms(o.reps, [&] {
+      };
+      read[k] = [&] {
+        const Point* src = bf.full.points.data();
+        const long count = static_cast<long>(bf.full.size() / 5);
         float acc = 0.0f;
 #pragma omp parallel for reduction(+ : acc) schedule(static)
-        for (long k = 0; k < static_cast<long>(count); ++k) {
-          const Point& p = src[static_cast<std::size_t>(k) * 5];
+        for (long q = 0; q < count; ++q) {
+          const Point& p = src[static_cast<std::size_t>(q) * 5];
           acc += p.x + p.y + p.z + static_cast<float>(p.r);
         }
         read_sink = read_sink + acc;
-      });
+      };
+    }
+    constexpr int kBlock = 10;  // warm: 10 runs of a frame in a row, then the next frame
+    const std::vector<double> warm = round_robin_ms(o.reps, pipeline, kBlock);
+    const std::vector<double> cold = round_robin_ms(o.reps, pipeline, 1, flush);
+    const std::vector<double> v_c2_ms = round_robin_ms(o.reps, v_c2, kBlock);
+    const std::vector<double> read_ms = round_robin_ms(o.reps, read, kBlock);
+    for (std::size_t k = 0; k < nf; ++k) {
+      Growth g;
+      g.points = frames[k].full.size();
+      g.ms = warm[k];
+      g.ms_cold = cold[k];
+      g.v_c2_ms = v_c2_ms[k];
+      g.read_ms = read_ms[k];
+      const UnveilResult& out = v_c2_out[k];
+      g.pairs = out.pairs;
       scaling.push_back({{"points", g.points}, {"ms", g.ms}, {"ms_cold", g.ms_cold}, {"v_c2_ms", g.v_c2_ms},
                          {"read_ms", g.read_ms}, {"n", out.n}, {"m", out.m}, {"pairs", out.pairs}});
       growth.push_back(g);
-      std::cerr << "  scaling x" << f << ": " << g.points << " points, " << g.ms << " ms (cold " << g.ms_cold
+      std::cerr << "  scaling x" << factors[k] << ": " << g.points << " points, " << g.ms << " ms (cold " << g.ms_cold
                 << "), v_c2 " << g.v_c2_ms << " ms, read " << g.read_ms << " ms, pairs " << out.pairs << "\n";
     }
   }
@@ -285,8 +323,8 @@ int run(const Options& o) {
   std::printf("\npairs: 5x %zu (brute %zu), full %zu; brute / frustum on 5x: %.0fx (1 thread), %.0fx (2 threads)\n",
               r5.pairs, r5_brute.pairs, rfull.pairs, brute5.ms_1t / fr5.ms_1t, brute5.ms_2t / fr5.ms_2t);
   if (!growth.empty()) {
-    std::printf("\n5x pipeline on 2 threads; warm: the same frame again; cold: the frame evicted from the caches before each run; "
-                "v_c2 and the read of every 5th point warm\n");
+    std::printf("\n5x pipeline on 2 threads, the five frames timed in rounds; warm: 10 runs of a frame in a row; cold: the "
+                "frame evicted from the caches before each run; v_c2 and the read of every 5th point warm\n");
     std::printf("| %-16s | %8s | %8s | %10s | %6s | %10s | %6s | %10s | %6s | %10s | %6s |\n", "frame of", "points",
                 "pairs", "warm", "vs 1x", "cold", "vs 1x", "v_c2", "vs 1x", "read", "vs 1x");
     std::printf("|%s|%s|%s|%s|%s|%s|%s|%s|%s|%s|%s|\n", std::string(18, '-').c_str(), std::string(10, '-').c_str(),
