@@ -87,8 +87,8 @@ std::pair<double, double> interleaved_ms(int reps_a, A&& a, int reps_b, B&& b, d
 /// Medians [ms] of each of fs, timed in rounds, so that the drift of the machine's speed affects
 /// all alike and the ratios between them stay meaningful (as in interleaved_ms). A round runs each
 /// fs[k] in turn, `block` timed runs of it after one untimed run (warm: its data cached by the run
-/// before, as in a repeated run); with `before` (block 1), before[k] runs untimed before each timed
-/// run of fs[k] instead, e.g. to evict its data (cold).
+/// before, as in a repeated run); with `before`, before[k] runs untimed before each timed run of
+/// fs[k] instead of that untimed run, e.g. to evict its data (cold).
 std::vector<double> round_robin_ms(int reps, const std::vector<std::function<void()>>& fs, int block,
                                    const std::vector<std::function<void()>>& before = {}) {
   std::vector<std::vector<double>> t(fs.size()), c(fs.size());
