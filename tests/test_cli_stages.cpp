@@ -1,8 +1,11 @@
 // The stage subcommands (undersample, voxel, crop, segment) and velocity --prune from the shell:
 // files and pipes, the pipeline of issue 4 against the same stages in code, and bad input.
+#include <algorithm>
 #include <catch2/catch.hpp>
+#include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "support.hpp"
 #include "unveil/io/pcd.hpp"
@@ -233,4 +236,26 @@ TEST_CASE("cli bench: the growth rows cover 1/4 .. 4x points, the 1x row is the 
   CHECK(s[2]["n"] == j["n_5x"]);
   CHECK(s[2]["m"] == j["m_5x"]);
   CHECK(s[2]["pairs"] == j["pairs_5x"]);
+  // The cost model t = a points + b pairs: at the least-squares optimum the relative residuals
+  // r_k = (a points_k + b pairs_k) / t_k - 1 are orthogonal to both columns (points_k / t_k and
+  // pairs_k / t_k), and the reported worst residual is the largest |r_k|.
+  for (const char* kind : {"warm", "cold"}) {
+    INFO(kind);
+    const auto& f = j["growth_fit"][kind];
+    const double a = f["ns_per_point"].get<double>() * 1e-6, b = f["ns_per_pair"].get<double>() * 1e-6;  // ms
+    const char* key = std::string(kind) == "warm" ? "ms" : "ms_cold";
+    double dot_points = 0.0, dot_pairs = 0.0, scale_points = 0.0, scale_pairs = 0.0, worst = 0.0;
+    for (std::size_t k = 0; k < 5; ++k) {
+      const double t = s[k][key].get<double>(), p = s[k]["points"].get<double>(), q = s[k]["pairs"].get<double>();
+      const double res = (a * p + b * q) / t - 1.0;
+      dot_points += res * p / t;
+      dot_pairs += res * q / t;
+      scale_points += p / t;
+      scale_pairs += q / t;
+      worst = std::max(worst, std::abs(res));
+    }
+    CHECK(std::abs(dot_points) <= 1e-9 * scale_points);
+    CHECK(std::abs(dot_pairs) <= 1e-9 * scale_pairs);
+    CHECK(f["max_rel_residual"].get<double>() == Approx(worst).epsilon(1e-9));
+  }
 }

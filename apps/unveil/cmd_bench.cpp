@@ -6,7 +6,9 @@
 #include <emmintrin.h>  // _mm_clflush
 #endif
 
+#include <Eigen/Dense>
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <functional>
@@ -103,6 +105,30 @@ std::vector<double> round_robin_ms(int reps, const std::vector<std::function<voi
   std::vector<double> out;
   for (const auto& tk : t) out.push_back(median(tk));
   return out;
+}
+
+/// The growth rows' cost model: t = a points + b pairs, fitted by least squares on the relative
+/// residuals (t - a points - b pairs) / t, so that the small frames count as much as the large ones.
+/// Points are what a linear pipeline would grow with, pairs what an exact v_c2 must visit.
+struct GrowthFit {
+  double ns_per_point = 0.0, ns_per_pair = 0.0;
+  double max_rel_residual = 0.0;  ///< the largest |a points + b pairs - t| / t over the rows
+};
+GrowthFit fit_growth(const std::vector<double>& points, const std::vector<double>& pairs, const std::vector<double>& ms) {
+  Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d rhs = Eigen::Vector2d::Zero();
+  for (std::size_t k = 0; k < ms.size(); ++k) {
+    const Eigen::Vector2d row(points[k] / ms[k], pairs[k] / ms[k]);  // one equation row . (a, b) = 1
+    normal += row * row.transpose();
+    rhs += row;
+  }
+  const Eigen::Vector2d ab = normal.ldlt().solve(rhs);
+  GrowthFit f;
+  f.ns_per_point = 1e6 * ab.x();  // ms per point -> ns
+  f.ns_per_pair = 1e6 * ab.y();
+  for (std::size_t k = 0; k < ms.size(); ++k)
+    f.max_rel_residual = std::max(f.max_rel_residual, std::abs((ab.x() * points[k] + ab.y() * pairs[k]) / ms[k] - 1.0));
+  return f;
 }
 
 struct Row {
@@ -203,6 +229,7 @@ int run(const Options& o) {
   };
   nlohmann::json scaling = nlohmann::json::array();
   std::vector<Growth> growth;
+  GrowthFit fit_warm, fit_cold;
   if (!o.no_scaling) {
     omp_set_num_threads(2);
 #if !defined(__x86_64__)
@@ -272,6 +299,15 @@ int run(const Options& o) {
       std::cerr << "  scaling x" << factors[k] << ": " << g.points << " points, " << g.ms << " ms (cold " << g.ms_cold
                 << "), v_c2 " << g.v_c2_ms << " ms, read " << g.read_ms << " ms, pairs " << out.pairs << "\n";
     }
+    std::vector<double> points, pairs, ms, ms_cold;
+    for (const Growth& g : growth) {
+      points.push_back(static_cast<double>(g.points));
+      pairs.push_back(static_cast<double>(g.pairs));
+      ms.push_back(g.ms);
+      ms_cold.push_back(g.ms_cold);
+    }
+    fit_warm = fit_growth(points, pairs, ms);
+    fit_cold = fit_growth(points, pairs, ms_cold);
   }
 
   j["frame"] = {{"seed", frame.seed}, {"width", full.width}, {"height", full.height},
@@ -297,6 +333,13 @@ int run(const Options& o) {
   j["m_full"] = rfull.m;
   j["pairs_full"] = rfull.pairs;
   j["scaling"] = scaling;
+  if (!growth.empty()) {
+    auto fit_json = [](const GrowthFit& f) {
+      return nlohmann::json{{"ns_per_point", f.ns_per_point}, {"ns_per_pair", f.ns_per_pair},
+                            {"max_rel_residual", f.max_rel_residual}};
+    };
+    j["growth_fit"] = {{"warm", fit_json(fit_warm)}, {"cold", fit_json(fit_cold)}};
+  }
   nlohmann::json stages = nlohmann::json::array();
   for (const Row& r : rows)
     stages.push_back({{"what", r.what}, {"points", r.points}, {"ms_1t", r.ms_1t}, {"ms_2t", r.ms_2t}, {"cpu_ms_1t", r.cpu_1t}});
@@ -339,6 +382,15 @@ int run(const Options& o) {
                   names[k], g.points, g.pairs, g.ms, g.ms / one.ms, g.ms_cold, g.ms_cold / one.ms_cold, g.v_c2_ms,
                   g.v_c2_ms / one.v_c2_ms, g.read_ms, g.read_ms / one.read_ms);
     }
+    const Growth& four = growth.back();
+    std::printf("\ncost model t = a points + b pairs, least squares over the five frames (relative residuals):\n"
+                "  warm %.3f ns a point + %.3f ns a pair (worst residual %.1f %%)\n"
+                "  cold %.3f ns a point + %.3f ns a pair (worst residual %.1f %%)\n"
+                "from 1x to 4x the points grow %.2fx, the pairs %.2fx\n",
+                fit_warm.ns_per_point, fit_warm.ns_per_pair, 100.0 * fit_warm.max_rel_residual, fit_cold.ns_per_point,
+                fit_cold.ns_per_pair, 100.0 * fit_cold.max_rel_residual,
+                static_cast<double>(four.points) / static_cast<double>(one.points),
+                static_cast<double>(four.pairs) / static_cast<double>(one.pairs));
   }
   return 0;
 }
@@ -355,7 +407,7 @@ const Registrar reg("bench",
                                      "repetitions of brute-force v_c2 on the full frame (0: skip; it takes seconds)");
                       sub.add_option("--seed", o->seed, "first vine scene seed tried (a partly occluded stalk is searched from it)");
                       sub.add_option("--distance", o->distance, "camera to stalk distance [m], 0.3-0.5");
-                      sub.add_flag("--no-scaling", o->no_scaling, "skip the growth measurement (1/4 .. 4x points; warm, cold, v_c2 and memory read)");
+                      sub.add_flag("--no-scaling", o->no_scaling, "skip the growth measurement (1/4 .. 4x points; warm, cold, v_c2, memory read and the points + pairs cost model)");
                       return [o] { return run(*o); };
                     });
 
