@@ -8,8 +8,8 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <iostream>
@@ -107,6 +107,12 @@ std::vector<double> round_robin_ms(int reps, const std::vector<std::function<voi
   return out;
 }
 
+/// One growth row: the 5x pipeline on a frame of `points` pixels (see run()).
+struct Growth {
+  std::size_t points = 0, pairs = 0;
+  double ms = 0.0, ms_cold = 0.0, v_c2_ms = 0.0, read_ms = 0.0;
+};
+
 /// The growth rows' cost model: t = a points + b pairs, fitted by least squares on the relative
 /// residuals (t - a points - b pairs) / t, so that the small frames count as much as the large ones.
 /// Points are what a linear pipeline would grow with, pairs what an exact v_c2 must visit.
@@ -114,20 +120,23 @@ struct GrowthFit {
   double ns_per_point = 0.0, ns_per_pair = 0.0;
   double max_rel_residual = 0.0;  ///< the largest |a points + b pairs - t| / t over the rows
 };
-GrowthFit fit_growth(const std::vector<double>& points, const std::vector<double>& pairs, const std::vector<double>& ms) {
+/// The fit of the rows' time `ms` (Growth::ms warm, Growth::ms_cold cold).
+GrowthFit fit_growth(const std::vector<Growth>& rows, double Growth::*ms) {
   Eigen::Matrix2d normal = Eigen::Matrix2d::Zero();
   Eigen::Vector2d rhs = Eigen::Vector2d::Zero();
-  for (std::size_t k = 0; k < ms.size(); ++k) {
-    const Eigen::Vector2d row(points[k] / ms[k], pairs[k] / ms[k]);  // one equation row . (a, b) = 1
-    normal += row * row.transpose();
-    rhs += row;
+  auto column = [&](const Growth& g) {  // one equation: column . (a, b) = 1
+    return Eigen::Vector2d(static_cast<double>(g.points) / (g.*ms), static_cast<double>(g.pairs) / (g.*ms));
+  };
+  for (const Growth& g : rows) {
+    const Eigen::Vector2d c = column(g);
+    normal += c * c.transpose();
+    rhs += c;
   }
   const Eigen::Vector2d ab = normal.ldlt().solve(rhs);
   GrowthFit f;
   f.ns_per_point = 1e6 * ab.x();  // ms per point -> ns
   f.ns_per_pair = 1e6 * ab.y();
-  for (std::size_t k = 0; k < ms.size(); ++k)
-    f.max_rel_residual = std::max(f.max_rel_residual, std::abs((ab.x() * points[k] + ab.y() * pairs[k]) / ms[k] - 1.0));
+  for (const Growth& g : rows) f.max_rel_residual = std::max(f.max_rel_residual, std::abs(column(g).dot(ab) - 1.0));
   return f;
 }
 
@@ -223,10 +232,6 @@ int run(const Options& o) {
   // buffer), so that it is read from memory, as a new camera frame would be. Beside them, the v_c2
   // part (frustum) and the memory floor: a read of the bytes the front end must read (every 5th
   // point), each warm.
-  struct Growth {
-    std::size_t points = 0, pairs = 0;
-    double ms = 0.0, ms_cold = 0.0, v_c2_ms = 0.0, read_ms = 0.0;
-  };
   nlohmann::json scaling = nlohmann::json::array();
   std::vector<Growth> growth;
   GrowthFit fit_warm, fit_cold;
@@ -299,15 +304,8 @@ int run(const Options& o) {
       std::cerr << "  scaling x" << factors[k] << ": " << g.points << " points, " << g.ms << " ms (cold " << g.ms_cold
                 << "), v_c2 " << g.v_c2_ms << " ms, read " << g.read_ms << " ms, pairs " << out.pairs << "\n";
     }
-    std::vector<double> points, pairs, ms, ms_cold;
-    for (const Growth& g : growth) {
-      points.push_back(static_cast<double>(g.points));
-      pairs.push_back(static_cast<double>(g.pairs));
-      ms.push_back(g.ms);
-      ms_cold.push_back(g.ms_cold);
-    }
-    fit_warm = fit_growth(points, pairs, ms);
-    fit_cold = fit_growth(points, pairs, ms_cold);
+    fit_warm = fit_growth(growth, &Growth::ms);
+    fit_cold = fit_growth(growth, &Growth::ms_cold);
   }
 
   j["frame"] = {{"seed", frame.seed}, {"width", full.width}, {"height", full.height},
