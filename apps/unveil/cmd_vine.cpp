@@ -47,9 +47,9 @@ long parse_int(const std::string& text, const std::string& what, long lo) { retu
 
 /// The control parameters of the vine loop: sim::vine_control_params() (the paper's gains with the
 /// loop's clamps), then --config, then the flags.
-ControlParams resolve_vine_control(const ControlOptions& c) {
+ControlParams resolve_vine_control(const ControlOptions& c, PersistentParams* persistent) {
   ControlParams p = sim::vine_control_params();
-  if (!c.config.empty()) apply_control_yaml(c.config, p, nullptr);
+  if (!c.config.empty()) apply_control_yaml(c.config, p, nullptr, persistent);
   auto set = [](double& dst, const std::optional<double>& v) { if (v) dst = *v; };
   set(p.d_c, c.d_c); set(p.d_0, c.d_0); set(p.k, c.k); set(p.k_p, c.k_p); set(p.k_o, c.k_o);
   set(p.roi_radius, c.radius); set(p.r_hat_min, c.r_hat_min); set(p.lever_min, c.lever_min);
@@ -131,7 +131,7 @@ int run(const Options& o) {
   cfg.duration_s = parse_number(o.duration, "--duration");
   cfg.rate = sim::parse_v2_rate(o.rate);
   cfg.controller = sim::parse_vine_controller(o.controller);
-  cfg.loop.control = resolve_vine_control(o.control);
+  cfg.loop.control = resolve_vine_control(o.control, &cfg.persistent);
   if (o.control.radius) scene.roi_radius = *o.control.radius;
   cfg.ooi_range_m = parse_number(o.range, "--ooi-range");
   if (o.low_pass == "u_c") cfg.loop.low_pass_input = LowPassInput::u_c;

@@ -55,10 +55,61 @@ bool has_second_document(const std::string& text) {
   return false;
 }
 
+bool as_bool(const YAML::Node& node, const std::string& name, const std::string& key) {
+  if (node.IsScalar()) {
+    const std::string& t = node.Scalar();
+    if (t == "true") return true;
+    if (t == "false") return false;
+  }
+  throw Error(name + ": " + key + " must be true or false");
+}
+
+// The `persistent:` section: PersistentParams' fields by name.
+void apply_persistent(const YAML::Node& map, const std::string& name, PersistentParams& p) {
+  if (!map.IsMap()) throw Error(name + ": persistent must be a mapping of parameter names to values");
+  struct Num { const char* key; double* dst; };
+  struct Flag { const char* key; bool* dst; };
+  struct Int { const char* key; int* dst; };
+  const Num nums[] = {{"memory_voxel", &p.memory_voxel}, {"memory_see_through", &p.memory_see_through},
+                      {"kernel", &p.kernel}, {"neighbour", &p.neighbour}, {"v_max", &p.v_max},
+                      {"dead_zone", &p.dead_zone}, {"standoff_depth", &p.standoff_depth},
+                      {"standoff_gain", &p.standoff_gain}, {"clearance", &p.clearance},
+                      {"clearance_zone", &p.clearance_zone}, {"clearance_speed", &p.clearance_speed},
+                      {"budget_s", &p.budget_s}, {"hold_gain", &p.hold_gain}, {"search_voxel", &p.search_voxel},
+                      {"search_radius", &p.search_radius}, {"search_max_angle", &p.search_max_angle},
+                      {"search_extend", &p.search_extend}, {"search_margin", &p.search_margin},
+                      {"search_speed", &p.search_speed}, {"search_gain", &p.search_gain}};
+  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"search", &p.search}};
+  const Int ints[] = {{"memory_max_voxels", &p.memory_max_voxels}, {"memory_contradictions", &p.memory_contradictions},
+                      {"search_frames", &p.search_frames}, {"search_rings", &p.search_rings}};
+  std::vector<std::string> seen;
+  for (const auto& kv : map) {
+    std::string key;
+    try { key = kv.first.as<std::string>(); } catch (const YAML::Exception&) { throw Error(name + ": a key is not a string"); }
+    const std::string full = "persistent." + key;
+    if (std::find(seen.begin(), seen.end(), key) != seen.end())
+      throw Error(name + ": key '" + quote_for_message(full) + "' is given twice");
+    seen.push_back(key);
+    bool known = false;
+    for (const Num& f : nums)
+      if (key == f.key) { *f.dst = as_number(kv.second, name, full); known = true; }
+    for (const Flag& f : flags)
+      if (key == f.key) { *f.dst = as_bool(kv.second, name, full); known = true; }
+    for (const Int& f : ints)
+      if (key == f.key) {
+        const double v = as_number(kv.second, name, full);
+        if (v != std::floor(v) || std::abs(v) > 1e9) throw Error(name + ": " + full + " must be an integer");
+        *f.dst = static_cast<int>(v);
+        known = true;
+      }
+    if (!known) throw Error(name + ": unknown key '" + quote_for_message(full) + "'");
+  }
+}
+
 }  // namespace
 
 void apply_control_yaml_text(const std::string& text, const std::string& name, ControlParams& params,
-                             std::optional<Eigen::Vector3d>* roi) {
+                             std::optional<Eigen::Vector3d>* roi, PersistentParams* persistent) {
   YAML::Node root;
   try {
     // YAML::Load reads the first document only; a second one would be ignored without a word.
@@ -97,12 +148,17 @@ void apply_control_yaml_text(const std::string& text, const std::string& name, C
                              as_number(v[2], name, "roi[2]"));
       known = true;
     }
+    if (key == "persistent" && persistent != nullptr) {
+      apply_persistent(kv.second, name, *persistent);
+      known = true;
+    }
     if (!known) throw Error(name + ": unknown key '" + quote_for_message(key) + "'");
   }
 }
 
-void apply_control_yaml(const std::string& path, ControlParams& params, std::optional<Eigen::Vector3d>* roi) {
-  apply_control_yaml_text(read_file_bytes(path), path, params, roi);
+void apply_control_yaml(const std::string& path, ControlParams& params, std::optional<Eigen::Vector3d>* roi,
+                        PersistentParams* persistent) {
+  apply_control_yaml_text(read_file_bytes(path), path, params, roi, persistent);
 }
 
 }  // namespace unveil

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "unveil/control/persistent.hpp"
 #include "unveil/control/roi.hpp"
 
 namespace unveil {
@@ -23,6 +24,14 @@ std::string TwoRateLoopParams::validate() const {
     return os.str();
   }
   if (low_pass_input != LowPassInput::u_c && low_pass_input != LowPassInput::v_c2) return "low_pass_input: not u_c or v_c2";
+  if (!std::isfinite(standoff_depth) || standoff_depth < 0.0 || standoff_depth >= control.roi_radius) {
+    os << "standoff_depth = " << standoff_depth << ": must be in [0, roi_radius)";
+    return os.str();
+  }
+  if (!std::isfinite(standoff_gain) || standoff_gain <= 0.0) {
+    os << "standoff_gain = " << standoff_gain << ": must be finite and positive";
+    return os.str();
+  }
   std::string e = control.validate();
   if (!e.empty()) return "control." + e;
   e = stepper.validate();
@@ -79,6 +88,8 @@ LoopStep TwoRateLoop::step(double t) {
   out.T_base_cam = stepper_.model().fk_cam(q_);
   out.p_cam_roi = out.T_base_cam.inverse() * p_base_roi_;
   out.v_c1 = roi_velocity(out.p_cam_roi, params_.control);
+  if (params_.standoff_depth > 0.0)  // the stand-off addition beside eq. (3); off for the paper's law
+    out.v_c1 += standoff_velocity(out.p_cam_roi, params_.control.roi_radius, params_.standoff_depth, params_.standoff_gain);
 
   const bool stale = stepper_.v_c2_is_stale(out.v_c2_age);
   out.v_c2 = stale ? Twist::Zero() : hold_.value();

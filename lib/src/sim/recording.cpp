@@ -382,6 +382,7 @@ std::string summary_json(const RecordingSetup& setup, const VineSummary* s) {
     j["time_settle_s"] = s->time_settle_s;
     j["max_pipeline_ms"] = s->max_pipeline_ms;
     j["median_pipeline_ms"] = s->median_pipeline_ms;
+    j["p99_pipeline_ms"] = s->p99_pipeline_ms;
     j["max_render_ms"] = s->max_render_ms;
     j["max_every_cycle_ms"] = s->max_every_cycle_ms;
     j["frames"] = s->frames;
@@ -403,6 +404,10 @@ std::string summary_json(const RecordingSetup& setup, const VineSummary* s) {
     j["lever_clamped_total"] = s->lever_clamped_total;
     j["q0"] = vq_json(s->q0);
     j["q_final"] = vq_json(s->q_final);
+    j["memory_voxels_final"] = s->memory_voxels_final;
+    j["hold_frames"] = s->hold_frames;
+    j["search_frames"] = s->search_frames;
+    j["min_obstacle_distance_m"] = num_json(s->min_obstacle_distance_m);
   }
   return j.dump(2) + "\n";
 }

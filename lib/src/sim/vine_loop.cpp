@@ -24,7 +24,14 @@ double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std
 }  // namespace
 
 const char* to_string(V2Rate r) { return r == V2Rate::paper ? "paper" : "every-cycle"; }
-const char* to_string(VineController c) { return c == VineController::paper ? "paper" : "reach-only"; }
+const char* to_string(VineController c) {
+  switch (c) {
+    case VineController::paper: return "paper";
+    case VineController::reach_only: return "reach-only";
+    case VineController::persistent: return "persistent-unveil";
+  }
+  return "?";
+}
 
 V2Rate parse_v2_rate(const std::string& text, const std::string& what) {
   if (text == "paper") return V2Rate::paper;
@@ -35,7 +42,8 @@ V2Rate parse_v2_rate(const std::string& text, const std::string& what) {
 VineController parse_vine_controller(const std::string& text, const std::string& what) {
   if (text == "paper") return VineController::paper;
   if (text == "reach-only") return VineController::reach_only;
-  throw Error(what + ": '" + text + "' must be paper or reach-only");
+  if (text == "persistent-unveil") return VineController::persistent;
+  throw Error(what + ": '" + text + "' must be paper, reach-only or persistent-unveil");
 }
 
 Twist saturate_v_c2(const Twist& v_c2, double max_linear, double max_angular, bool* saturated) {
@@ -273,6 +281,8 @@ std::string VineLoopConfig::validate() const {
   if (!e.empty()) return "loop." + e;
   e = render.validate();
   if (!e.empty()) return "render." + e;
+  e = persistent.validate();
+  if (!e.empty()) return "persistent." + e;
   return {};
 }
 
@@ -282,6 +292,29 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const std::size_t k = v.size() / 2;
   return v.size() % 2 ? v[k] : 0.5 * (v[k - 1] + v[k]);
+}
+// The q-quantile by the nearest rank: the smallest value with at least q of the values at or below it.
+double quantile_nearest_rank(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const double rank = std::ceil(q * static_cast<double>(v.size()));
+  const std::size_t k = static_cast<std::size_t>(std::max(1.0, rank)) - 1;
+  return v[std::min(k, v.size() - 1)];
+}
+// The sampled depth image of an (organized) undersampled frame, for the OOI memory's free-space
+// test; empty when the frame is not organized.
+DepthView depth_view(const Cloud& frame, const Intrinsics& full, int every) {
+  DepthView d;
+  if (frame.height <= 1 || frame.width == 0) return d;
+  d.width = static_cast<int>(frame.width);
+  d.height = static_cast<int>(frame.height);
+  d.fx = full.fx / every;  // column j of the undersampled frame is pixel u = every j
+  d.cx = full.cx / every;
+  d.fy = full.fy;
+  d.cy = full.cy;
+  d.z.resize(frame.size());
+  for (std::size_t k = 0; k < frame.size(); ++k) d.z[k] = frame[k].z;
+  return d;
 }
 }  // namespace
 
@@ -296,6 +329,15 @@ VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, 
   const JointVector q0 = config.q0 ? *config.q0 : solve_camera_ik(arm, T_base_world * scene.T_world_cam_start(), config.loop.stepper);
   TwoRateLoopParams lp = config.loop;
   lp.control.roi_radius = scene.roi_radius;  // the scene's ROI (0.4 m, Section VI)
+  const bool persistent = config.controller == VineController::persistent;
+  const PersistentParams& pers = config.persistent;
+  if (persistent && pers.standoff) {
+    lp.standoff_depth = pers.standoff_depth;
+    lp.standoff_gain = pers.standoff_gain;
+  }
+  PersistentState pstate(pers);
+  // Samples per steradian of the undersampled frame: every `every`-th column of the full frame.
+  const double samples_per_sr = config.render.intrinsics.fx * config.render.intrinsics.fy / config.every;
   TwoRateLoop loop(arm, lp, q0, p_base_roi, 0.0);
   const ControlParams& control = lp.control;
   const StepperParams& sp = lp.stepper;
@@ -333,6 +375,7 @@ VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, 
   sum.roi_center_world = p_world_roi;
   sum.q0 = q0;
   sum.min_limit_margin_rad = std::numeric_limits<double>::infinity();
+  sum.min_obstacle_distance_m = std::numeric_limits<double>::infinity();
 
   const double dt = lp.robot_period;
   const long cycles = std::lround(config.duration_s / dt);
@@ -379,6 +422,18 @@ VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, 
       sum.max_raw_v_c2_linear = std::max(sum.max_raw_v_c2_linear, latest.v2.v_c2.head<3>().norm());
       sum.max_raw_v_c2_angular = std::max(sum.max_raw_v_c2_angular, latest.v2.v_c2.tail<3>().norm());
       if (config.controller == VineController::paper && config.rate == V2Rate::paper) loop.submit_v_c2(v2, t, t + latency);
+      if (persistent) {
+        const DepthView dv = depth_view(undersampled, config.render.intrinsics, config.every);
+        const PersistentStep ps = persistent_v_c2(latest.ooi, latest.obstacles, T_world_cam, p_world_roi, scene.roi_radius,
+                                                  config.ooi_range_m, t, frame_index, dv.width > 0 ? &dv : nullptr,
+                                                  control.d_c, samples_per_sr, pers, pstate);
+        sum.search_frames += ps.searching ? 1 : 0;
+        loop.submit_v_c2(ps.v_c2, t, t + latency);
+        sum.hold_frames += ps.holding ? 1 : 0;
+        sum.memory_voxels_final = static_cast<long>(ps.memory_size);
+      }
+      for (const Eigen::Vector3d& p : latest.obstacles)
+        if (is_valid_point(p)) sum.min_obstacle_distance_m = std::min(sum.min_obstacle_distance_m, p.norm());
       pipeline_ms.push_back(latest.ms);
       visible.push_back(static_cast<long>(latest.v2.n));
       frame_t.push_back(t);
@@ -484,6 +539,7 @@ VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, 
   }
   sum.max_pipeline_ms = pipeline_ms.empty() ? 0.0 : *std::max_element(pipeline_ms.begin(), pipeline_ms.end());
   sum.median_pipeline_ms = median(pipeline_ms);
+  sum.p99_pipeline_ms = quantile_nearest_rank(pipeline_ms, 0.99);
   // Time to enter the ROI (first cycle within r + tol) and to settle (inside r + tol and centred
   // within settle_theta from then on to the end).
   const double r_tol = r + config.settle_tol_m;

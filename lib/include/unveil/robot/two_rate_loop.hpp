@@ -36,6 +36,10 @@ struct TwoRateLoopParams {
   LowPassInput low_pass_input = LowPassInput::u_c;  ///< what the filter smooths
   ControlParams control;         ///< k_p, k_o, ROI radius of eq. (2)-(4) (the rest is unused here)
   StepperParams stepper;         ///< limits, damping, v_c2 timeout and stale policy
+  /// Stand-off beside eq. (3) (not in the paper; control/persistent.hpp): v_c1 also pushes the
+  /// camera back out when it is deeper than r - standoff_depth in the ROI. 0: off (the paper).
+  double standoff_depth = 0.0;
+  double standoff_gain = 2.0;   ///< [1/s] of that push
 
   /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;

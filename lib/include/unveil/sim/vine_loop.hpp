@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "unveil/control/params.hpp"
+#include "unveil/control/persistent.hpp"
 #include "unveil/control/unveil.hpp"
 #include "unveil/perception/cloud.hpp"
 #include "unveil/robot/two_rate_loop.hpp"
@@ -36,14 +37,16 @@ enum class V2Rate {
   paper,        ///< once per frame; arrives after the measured compute time and is held
   every_cycle,  ///< every robot cycle, from the latest frame's points in the current camera frame
 };
-/// The controller: the paper's u_c = v_c1 + v_c2 (eq. (1)), or v_c1 alone (eq. (3)).
-enum class VineController { paper, reach_only };
+/// The controller: the paper's u_c = v_c1 + v_c2 (eq. (1)); v_c1 alone (eq. (3)); or the
+/// persistent-unveil controller, the paper's structure with the additions of control/persistent.hpp
+/// (memory of the OOI, normalised v_c2, stand-off and clearance, patience).
+enum class VineController { paper, reach_only, persistent };
 
 const char* to_string(V2Rate r);
 const char* to_string(VineController c);
 /// "paper" / "every-cycle"; throws Error naming `what` and the text otherwise.
 V2Rate parse_v2_rate(const std::string& text, const std::string& what = "--rate");
-/// "paper" / "reach-only"; throws Error naming `what` and the text otherwise.
+/// "paper" / "reach-only" / "persistent-unveil"; throws Error naming `what` and the text otherwise.
 VineController parse_vine_controller(const std::string& text, const std::string& what = "--controller");
 
 /// The perception pipeline of Section VI from a camera frame to v_c2.
@@ -135,6 +138,9 @@ struct VineLoopConfig {
   /// camera leaves the ROI. <= 0 or +inf: no saturation.
   double v_c2_max_linear = 0.1;   ///< [m/s]
   double v_c2_max_angular = 0.5;  ///< [rad/s]
+  /// The additions of the persistent-unveil controller (used only by VineController::persistent,
+  /// whose v_c2 is bounded by construction and not saturated).
+  PersistentParams persistent;
   /// Settling: distance to the ROI centre at most r + settle_tol_m and theta below settle_theta.
   double settle_tol_m = 0.005;
   double settle_theta_rad = 0.05;
@@ -196,7 +202,7 @@ struct VineSummary {
   double time_detection_s = -1.0;  ///< capture time of the first frame with an OOI point (-1: never)
   double time_roi_s = -1.0;        ///< first cycle with distance <= r + settle_tol (-1: never)
   double time_settle_s = -1.0;     ///< from then on inside r + tol and theta < settle_theta (-1: never)
-  double max_pipeline_ms = 0.0, median_pipeline_ms = 0.0, max_render_ms = 0.0;
+  double max_pipeline_ms = 0.0, median_pipeline_ms = 0.0, p99_pipeline_ms = 0.0, max_render_ms = 0.0;
   double max_every_cycle_ms = 0.0;  ///< every-cycle mode: worst per-cycle v_c2 time
   int frames = 0;
   int frames_dropped = 0;  ///< frames due in a camera outage (not delivered)
@@ -210,6 +216,12 @@ struct VineSummary {
   long scaled_cycles = 0, singular_cycles = 0, limit_cycles = 0, stale_cycles = 0;
   std::size_t pairs_total = 0, r_hat_clamped_total = 0, lever_clamped_total = 0;
   JointVector q0 = JointVector::Zero(), q_final = JointVector::Zero();
+  /// persistent-unveil: remembered OOI voxels at the end, frames in the hold, nearest obstacle point
+  /// seen by the pipeline over the run [m] (inf: none).
+  long memory_voxels_final = 0;
+  int hold_frames = 0;
+  int search_frames = 0;  ///< frames moving towards a view chosen by the search
+  double min_obstacle_distance_m = 0.0;
 };
 
 /// Runs the loop on `scene`. The observer, if any, sees every cycle and every frame.

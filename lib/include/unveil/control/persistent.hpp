@@ -1,0 +1,233 @@
+// The persistent-unveil controller: the paper's u_c = v_c1 + v_c2, eq. (1), with four switchable
+// additions where the paper's law fails on varied vines (docs/controller.md gives the measurements):
+//
+//  1. A memory of the OOI (OoiMemory): OOI points seen in past frames, fused into voxels in the
+//     world frame through the arm's forward kinematics, bounded in size, and dropped when later
+//     frames see through them. Eq. (5)-(9) hold for any OOI point p_i, visible or not; the paper
+//     can use only the visible ones, so v_c2 = 0 once the camera loses the stalk (n = 0).
+//  2. A normalised v_c2 (occlusion_field): eq. (8)'s push direction for each (ray, obstacle) pair,
+//     weighted by the obstacle point's surface area and a bounded kernel of its distance to the
+//     ray instead of the barrier's unbounded speed of eq. (7), averaged over the remembered OOI
+//     voxels instead of summed over the visible points. Its size no longer grows with n, m or the
+//     sampling density (the paper's sum reaches 1e5-1e6 on a 5x frame), and it goes to zero as the
+//     neighbourhood of every OOI point clears. The camera translates along it, which is the
+//     translation eq. (9)-(11) induce for each pair (|p_i| / L u_ij), and eq. (3) keeps it centred.
+//  3. A stand-off (standoff_velocity and clearance_velocity): v_c1's translation, eq. (3), pulls
+//     the camera in only while it is outside the ROI; the addition pushes it back out when it is
+//     deeper than r - standoff_depth, so it settles on the ROI boundary, and the unveiling motion
+//     is kept tangential to the ROI sphere. A repulsion from the obstacle points nearer than
+//     clearance_zone keeps the camera (and a tool that follows it) clear of the leaves.
+//  4. A patience budget (PatienceState): after budget_s of unveiling the motion goes back to the
+//     best view seen (the most OOI points in a frame) and holds there, so the camera settles
+//     even where pushes balance (a stalk behind the middle of a leaf).
+//  5. A search along the ROI sphere (plan_view): where the local field of 2 stalls in a balance
+//     of pushes, candidate views on the ROI sphere are scored by how many remembered OOI voxels
+//     (and the stalk's line extended past them) they would see past the obstacle points of the
+//     last frames (ObstacleMap), and the camera moves, tangentially, to the best one.
+//
+// Eigen only, like the rest of control/.
+#pragma once
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <tuple>
+#include <unordered_map>
+#include <vector>
+
+#include "unveil/control/types.hpp"
+
+namespace unveil {
+
+/// Parameters of the persistent-unveil additions (YAML section `persistent:`, same names).
+struct PersistentParams {
+  // 1. Memory of the OOI.
+  bool memory = true;              ///< use remembered OOI points (false: only the visible ones)
+  double memory_voxel = 0.004;     ///< voxel edge of the memory [m]
+  int memory_max_voxels = 4000;    ///< bound on the memory; the least recently seen go first
+  double memory_see_through = 0.015;  ///< a pixel that sees this far behind a remembered point contradicts it [m]
+  int memory_contradictions = 3;   ///< frames that must contradict a voxel before it is dropped
+  // 2. Normalised v_c2.
+  double kernel = 0.03;            ///< reach of an obstacle point from a ray [m] (beyond d_c)
+  double neighbour = 0.02;         ///< obstacles within this depth of p_i along its ray are its neighbours, not occluders [m]
+  double v_max = 0.08;             ///< speed of the unveiling motion for a fully occluded stalk edge [m/s]
+  double dead_zone = 0.02;         ///< |field| below this is taken as unveiled (no motion)
+  // 3. Stand-off and clearance.
+  bool standoff = true;
+  double standoff_depth = 0.06;    ///< the camera settles between r - standoff_depth and r [m]
+  double standoff_gain = 2.0;      ///< [1/s] of the outward push
+  double clearance = 0.06;         ///< no obstacle point nearer than this [m]
+  double clearance_zone = 0.12;    ///< obstacle points nearer than this push the camera away [m]
+  double clearance_speed = 0.15;   ///< push at the clearance distance [m/s]
+  // 4. Patience.
+  bool patience = true;
+  double budget_s = 6.0;           ///< unveiling time from the first detection before the hold [s]
+  double hold_gain = 1.5;          ///< [1/s] towards the best view during the hold
+  // 5. Search along the ROI sphere.
+  bool search = true;
+  double search_voxel = 0.005;     ///< voxel edge of the obstacle map [m]
+  int search_frames = 8;           ///< frames the obstacle map keeps
+  double search_radius = 0.03;     ///< candidate views at r - search_radius from the ROI centre [m]
+  double search_max_angle = 0.7;   ///< candidates up to this angle from the approach direction [rad]
+  int search_rings = 5;            ///< rings of candidates (8 per ring, plus the axis)
+  double search_extend = 0.03;     ///< the stalk's line is extended this far past the seen voxels [m]
+  double search_margin = 0.1;      ///< a candidate must see this share of the voxels more than the current view
+  double search_speed = 0.12;      ///< top speed towards the chosen view [m/s]
+  double search_gain = 2.0;        ///< [1/s] towards the chosen view
+
+  /// Empty when usable; else "<field> = <value>: must be ...".
+  std::string validate() const;
+};
+
+/// A camera's sampled depth image (row-major, z [m]; 0 or NaN: no return), for the memory's
+/// free-space test. fx, cx are those of the sampled grid (fx / every for column undersampling).
+struct DepthView {
+  int width = 0, height = 0;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::vector<float> z;
+};
+
+/// OOI points remembered in the world frame, fused into voxels (centroid of every point that fell
+/// in the voxel). Deterministic: points come out in voxel order.
+class OoiMemory {
+ public:
+  explicit OoiMemory(const PersistentParams& params = {});
+  /// Adds the OOI points of a frame (camera frame at capture, pose T_world_cam from the joint
+  /// state) and, when `depth` is given, counts a contradiction against every remembered voxel that
+  /// the frame sees through (a return more than memory_see_through behind it on its pixel) and is
+  /// not an OOI point of this frame; a voxel is dropped after memory_contradictions of them, and a
+  /// consistent or OOI observation resets its count. `frame` orders the voxels for the bound.
+  void update(const Points& ooi_cam, const Eigen::Isometry3d& T_world_cam, const DepthView* depth, long frame);
+  /// The voxel centroids in the frame of the camera at T_world_cam.
+  Points points_in(const Eigen::Isometry3d& T_world_cam) const;
+  /// Voxels that an OOI point of the last update fell in.
+  std::size_t seen_last() const { return seen_last_; }
+  std::size_t size() const { return voxels_.size(); }
+  void clear() { voxels_.clear(); }
+
+ private:
+  struct Voxel {
+    Eigen::Vector3d sum_world = Eigen::Vector3d::Zero();
+    long count = 0;
+    long last_seen = 0;
+    int contradictions = 0;
+  };
+  using Key = std::tuple<long, long, long>;
+  Key key_of(const Eigen::Vector3d& p_world) const;
+  PersistentParams params_;
+  std::map<Key, Voxel> voxels_;
+  std::size_t seen_last_ = 0;
+};
+
+/// The normalised occlusion field of addition 2. For OOI point p_i (unit ray d = p_i / |p_i|) and
+/// obstacle point p_o with projection s = d'p_o on the ray, eq. (5): the pair counts when
+/// 0 < s < |p_i| - neighbour; rho = |p_hat - p_o| - d_c (eq. (6)'s r_hat, at least 0) must be
+/// below kernel. Its push is eq. (8)'s direction e_hat = (p_hat - p_o) / |p_hat - p_o| with weight
+///   A_o (1 - rho / kernel)^2,   A_o = |p_o|^2 / samples_per_sr  (the surface a sample stands for),
+/// and a_i = 6 / kernel^2 sum_o weight e_hat, which is 1 for a straight occluding edge through the
+/// ray and 0 when nothing is near it (or the ray is surrounded evenly). The field is the mean of
+/// a_i over the OOI points, so it does not depend on how densely either set is sampled.
+struct OcclusionField {
+  Eigen::Vector3d mean_push = Eigen::Vector3d::Zero();  ///< mean over i of a_i (camera frame)
+  std::size_t n = 0;         ///< OOI points used
+  std::size_t m = 0;         ///< obstacle points used
+  std::size_t pairs = 0;     ///< pairs inside the kernel
+  std::size_t occluded = 0;  ///< OOI points with an obstacle within d_c of their ray (hidden)
+};
+/// `samples_per_sr`: samples per steradian of the obstacle cloud (fx fy / every for a camera with
+/// focal lengths fx, fy undersampled every `every` columns).
+OcclusionField occlusion_field(const Points& ooi, const Points& obstacles, double d_c, double samples_per_sr,
+                               const PersistentParams& params);
+
+/// Addition 3, beside eq. (3): the outward push k_s (r - depth - |p_r|) (-p_r / |p_r|) when the
+/// camera is deeper than r - depth in the ROI (p_r: ROI centre, camera frame); zero otherwise and
+/// when depth <= 0 (off).
+Twist standoff_velocity(const Eigen::Vector3d& p_cam_roi, double roi_radius, double depth, double gain);
+
+/// Addition 3: the push away from the obstacle points nearer than clearance_zone, each weighted by
+/// its area and by how far it is inside the zone, saturated at clearance_speed (at the clearance
+/// distance a single surface pushes at full speed). Returns the linear velocity (camera frame)
+/// and, in *nearest, the nearest obstacle distance.
+Eigen::Vector3d clearance_velocity(const Points& obstacles, double samples_per_sr, const PersistentParams& params,
+                                   double* nearest = nullptr);
+
+/// The removal from v of its component along p_r (ROI centre, camera frame): motion tangential
+/// to the ROI sphere.
+Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_cam_roi);
+
+/// Addition 4: the best view so far and the budget.
+struct PatienceState {
+  double t_detect = -1.0;             ///< capture time of the first frame with an OOI point
+  long best_count = -1;               ///< most OOI points in one frame so far
+  Eigen::Vector3d p_world_best = Eigen::Vector3d::Zero();  ///< camera position of that frame
+  /// Records a frame (OOI count n at camera position p_world_cam, time t).
+  void observe(double t, std::size_t n, const Eigen::Vector3d& p_world_cam);
+  /// True once the budget after the first detection has run out.
+  bool holding(double t, const PersistentParams& params) const;
+};
+
+/// Obstacle points of the last search_frames frames, voxelised in the world frame (addition 5).
+class ObstacleMap {
+ public:
+  explicit ObstacleMap(const PersistentParams& params = {});
+  void add_frame(const Points& obstacles_cam, const Eigen::Isometry3d& T_world_cam);
+  bool occupied(const Eigen::Vector3d& p_world) const;
+  /// Nearest occupied voxel centre within `radius` of p_world (inf when none).
+  double nearest(const Eigen::Vector3d& p_world, double radius) const;
+  std::size_t size() const { return count_.size(); }
+
+ private:
+  std::int64_t key_of(const Eigen::Vector3d& p) const;
+  std::int64_t key_of(long i, long j, long k) const;
+  PersistentParams params_;
+  std::vector<std::vector<std::int64_t>> frames_;
+  std::unordered_map<std::int64_t, int> count_;
+};
+
+/// The views the search considers, and the one it chose.
+struct ViewPlan {
+  bool valid = false;
+  Eigen::Vector3d p_world_target = Eigen::Vector3d::Zero();  ///< chosen camera position
+  double score_target = 0.0;   ///< share of the (extended) OOI points it would see
+  double score_current = 0.0;  ///< the same from the current camera position
+  int candidates = 0;          ///< candidates scored (clear of obstacles)
+};
+/// Scores the candidate views (rings around `approach_dir_world`, the unit direction from the ROI
+/// centre to the camera at the first detection) by the share of `ooi_world` (and of the points
+/// on its principal line, extended by search_extend) whose segment from the view is free of
+/// occupied voxels, except within `neighbour` of the OOI point; a point must also be within
+/// `range` of the view and within 20 degrees of its optical axis (which looks at the ROI centre).
+/// Views nearer than `clearance` to an occupied voxel are not candidates.
+ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen::Vector3d& p_world_roi,
+                   const Eigen::Vector3d& approach_dir_world, const Eigen::Vector3d& p_world_cam, double roi_radius,
+                   double range, const PersistentParams& params);
+
+/// One frame of the persistent-unveil controller: v_c2 of additions 1-4 from the frame's
+/// classified points and the camera pose at capture.
+struct PersistentStep {
+  Twist v_c2 = Twist::Zero();
+  OcclusionField field;
+  ViewPlan plan;
+  double nearest_obstacle = 0.0;
+  bool holding = false;
+  bool searching = false;
+  std::size_t memory_size = 0;
+};
+/// The controller's state across frames.
+struct PersistentState {
+  explicit PersistentState(const PersistentParams& params = {}) : memory(params), obstacles(params) {}
+  OoiMemory memory;
+  ObstacleMap obstacles;
+  PatienceState patience;
+  Eigen::Vector3d approach_dir_world = Eigen::Vector3d::Zero();  ///< set at the first detection
+  ViewPlan plan;  ///< the search's current target
+};
+/// `roi_radius` and `range` (the OOI detection range) are the scene's.
+PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_cam, const Eigen::Isometry3d& T_world_cam,
+                               const Eigen::Vector3d& p_world_roi, double roi_radius, double range, double t, long frame,
+                               const DepthView* depth, double d_c, double samples_per_sr, const PersistentParams& params,
+                               PersistentState& state);
+
+}  // namespace unveil

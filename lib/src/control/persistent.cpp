@@ -1,0 +1,457 @@
+#include "unveil/control/persistent.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "unveil/control/params.hpp"
+
+namespace unveil {
+
+std::string PersistentParams::validate() const {
+  const auto pos = [](double v) { return std::isfinite(v) && v > 0.0; };
+  if (!pos(memory_voxel)) return invalid_field("memory_voxel", memory_voxel, "finite and positive");
+  if (memory_max_voxels < 1) return invalid_field("memory_max_voxels", memory_max_voxels, "at least 1");
+  if (!pos(memory_see_through)) return invalid_field("memory_see_through", memory_see_through, "finite and positive");
+  if (memory_contradictions < 1) return invalid_field("memory_contradictions", memory_contradictions, "at least 1");
+  if (!pos(kernel)) return invalid_field("kernel", kernel, "finite and positive");
+  if (!(std::isfinite(neighbour) && neighbour >= 0.0)) return invalid_field("neighbour", neighbour, "finite and >= 0");
+  if (!pos(v_max)) return invalid_field("v_max", v_max, "finite and positive");
+  if (!(std::isfinite(dead_zone) && dead_zone >= 0.0 && dead_zone < 1.0)) return invalid_field("dead_zone", dead_zone, "in [0, 1)");
+  if (!pos(standoff_depth)) return invalid_field("standoff_depth", standoff_depth, "finite and positive");
+  if (!pos(standoff_gain)) return invalid_field("standoff_gain", standoff_gain, "finite and positive");
+  if (!pos(clearance)) return invalid_field("clearance", clearance, "finite and positive");
+  if (!(std::isfinite(clearance_zone) && clearance_zone > clearance))
+    return invalid_field("clearance_zone", clearance_zone, "finite and greater than clearance");
+  if (!(std::isfinite(clearance_speed) && clearance_speed >= 0.0)) return invalid_field("clearance_speed", clearance_speed, "finite and >= 0");
+  if (!(std::isfinite(budget_s) && budget_s >= 0.0)) return invalid_field("budget_s", budget_s, "finite and >= 0");
+  if (!pos(hold_gain)) return invalid_field("hold_gain", hold_gain, "finite and positive");
+  if (!pos(search_voxel)) return invalid_field("search_voxel", search_voxel, "finite and positive");
+  if (search_frames < 1) return invalid_field("search_frames", search_frames, "at least 1");
+  if (!(std::isfinite(search_radius) && search_radius >= 0.0)) return invalid_field("search_radius", search_radius, "finite and >= 0");
+  if (!(std::isfinite(search_max_angle) && search_max_angle >= 0.0 && search_max_angle < 1.5))
+    return invalid_field("search_max_angle", search_max_angle, "in [0, 1.5) rad");
+  if (search_rings < 1) return invalid_field("search_rings", search_rings, "at least 1");
+  if (!(std::isfinite(search_extend) && search_extend >= 0.0)) return invalid_field("search_extend", search_extend, "finite and >= 0");
+  if (!(std::isfinite(search_margin) && search_margin >= 0.0)) return invalid_field("search_margin", search_margin, "finite and >= 0");
+  if (!pos(search_speed)) return invalid_field("search_speed", search_speed, "finite and positive");
+  if (!pos(search_gain)) return invalid_field("search_gain", search_gain, "finite and positive");
+  return {};
+}
+
+// ------------------------------------------------------------------------------------------------
+// 1. Memory
+
+OoiMemory::OoiMemory(const PersistentParams& params) : params_(params) {}
+
+OoiMemory::Key OoiMemory::key_of(const Eigen::Vector3d& p) const {
+  const double e = params_.memory_voxel;
+  return Key{std::lround(std::floor(p.x() / e)), std::lround(std::floor(p.y() / e)), std::lround(std::floor(p.z() / e))};
+}
+
+void OoiMemory::update(const Points& ooi_cam, const Eigen::Isometry3d& T_world_cam, const DepthView* depth, long frame) {
+  // Fuse this frame's OOI points.
+  std::map<Key, bool> seen;
+  for (const Eigen::Vector3d& p : ooi_cam) {
+    if (!is_valid_point(p)) continue;
+    const Eigen::Vector3d w = T_world_cam * p;
+    const Key k = key_of(w);
+    Voxel& v = voxels_[k];
+    v.sum_world += w;
+    ++v.count;
+    v.last_seen = frame;
+    v.contradictions = 0;
+    seen[k] = true;
+  }
+  seen_last_ = seen.size();
+  // Free-space test: a remembered voxel that this frame sees through is contradicted.
+  if (depth && depth->width > 0 && depth->height > 0 &&
+      depth->z.size() == static_cast<std::size_t>(depth->width) * static_cast<std::size_t>(depth->height)) {
+    const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
+    for (auto it = voxels_.begin(); it != voxels_.end();) {
+      if (seen.count(it->first)) {
+        ++it;
+        continue;
+      }
+      const Eigen::Vector3d p = T_cam_world * (it->second.sum_world / static_cast<double>(it->second.count));
+      bool drop = false;
+      if (p.z() > 0.0) {
+        const long u = std::lround(depth->fx * p.x() / p.z() + depth->cx);
+        const long v = std::lround(depth->fy * p.y() / p.z() + depth->cy);
+        if (u >= 0 && v >= 0 && u < depth->width && v < depth->height) {
+          const float zm = depth->z[static_cast<std::size_t>(v) * static_cast<std::size_t>(depth->width) + static_cast<std::size_t>(u)];
+          if (std::isfinite(zm) && zm > 0.0f) {
+            const double dz = static_cast<double>(zm) - p.z();
+            if (dz > params_.memory_see_through) {
+              drop = ++it->second.contradictions >= params_.memory_contradictions;
+            } else if (dz > -params_.memory_see_through) {
+              it->second.contradictions = 0;  // the surface is where the memory has it
+            }
+            // dz below: something in front hides the voxel; nothing is learnt about it.
+          }
+        }
+      }
+      it = drop ? voxels_.erase(it) : std::next(it);
+    }
+  }
+  // The bound: drop the least recently seen voxels (ties: in voxel order).
+  const std::size_t cap = static_cast<std::size_t>(params_.memory_max_voxels);
+  if (voxels_.size() > cap) {
+    std::vector<std::pair<long, Key>> age;
+    age.reserve(voxels_.size());
+    for (const auto& kv : voxels_) age.emplace_back(kv.second.last_seen, kv.first);
+    std::sort(age.begin(), age.end());
+    for (std::size_t i = 0; i < voxels_.size() - cap && i < age.size(); ++i) voxels_.erase(age[i].second);
+  }
+}
+
+Points OoiMemory::points_in(const Eigen::Isometry3d& T_world_cam) const {
+  const Eigen::Isometry3d T_cam_world = T_world_cam.inverse();
+  Points out;
+  out.reserve(voxels_.size());
+  for (const auto& kv : voxels_) out.push_back(T_cam_world * (kv.second.sum_world / static_cast<double>(kv.second.count)));
+  return out;
+}
+
+// ------------------------------------------------------------------------------------------------
+// 2. Normalised field
+
+OcclusionField occlusion_field(const Points& ooi, const Points& obstacles, double d_c, double samples_per_sr,
+                               const PersistentParams& params) {
+  OcclusionField f;
+  const double reach = d_c + params.kernel;  // distance to the ray below which a pair counts
+  const double reach_sq = reach * reach;
+  const double d_c_sq = d_c * d_c;
+  const double norm = 6.0 / (params.kernel * params.kernel);
+  // Only obstacle points that can be within `reach` of some ray take part. With image coordinates
+  // a = (x/z, y/z) of p_o and b of p_i, the distance of p_o from the ray of p_i is at least
+  // z_o |a - b| / sqrt(1 + |b|^2), so a point outside the box of the b's widened by
+  // sqrt(1 + |b|max^2) reach / z_o (or behind all of them) cannot count. Exact: no pair is lost.
+  double bx0 = std::numeric_limits<double>::infinity(), bx1 = -bx0, by0 = bx0, by1 = -bx0, b_sq = 0.0, z_max = 0.0;
+  bool boxed = true;
+  for (const Eigen::Vector3d& p_i : ooi) {
+    if (!is_valid_point(p_i)) continue;
+    if (!(p_i.z() > 0.1 * p_i.norm())) {
+      boxed = false;  // a ray far off the optical axis: no box
+      break;
+    }
+    const double bx = p_i.x() / p_i.z(), by = p_i.y() / p_i.z();
+    bx0 = std::min(bx0, bx);
+    bx1 = std::max(bx1, bx);
+    by0 = std::min(by0, by);
+    by1 = std::max(by1, by);
+    b_sq = std::max(b_sq, bx * bx + by * by);
+    z_max = std::max(z_max, p_i.norm());
+  }
+  const double widen = std::sqrt(1.0 + b_sq) * reach;
+  std::vector<Eigen::Vector3d> obs;
+  obs.reserve(obstacles.size());
+  for (const Eigen::Vector3d& p : obstacles) {
+    if (!is_valid_point(p)) continue;
+    ++f.m;
+    if (boxed) {
+      // behind the camera, or so far that s >= sqrt(|p_o|^2 - reach^2) >= every |p_i|
+      if (!(p.z() > 0.0) || p.squaredNorm() >= z_max * z_max + reach_sq) continue;
+      const double w = widen / p.z(), ax = p.x() / p.z(), ay = p.y() / p.z();
+      if (ax < bx0 - w || ax > bx1 + w || ay < by0 - w || ay > by1 + w) continue;
+    }
+    obs.push_back(p);
+  }
+  Eigen::Vector3d total = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p_i : ooi) {
+    if (!is_valid_point(p_i)) continue;
+    ++f.n;
+    const double len = p_i.norm();
+    const Eigen::Vector3d d = p_i / len;
+    const double s_max = len - params.neighbour;
+    Eigen::Vector3d a = Eigen::Vector3d::Zero();
+    bool hidden = false;
+    for (const Eigen::Vector3d& p_o : obs) {
+      const double s = d.dot(p_o);                        // eq. (5): projection on the ray
+      if (!(s > 0.0 && s < s_max)) continue;
+      const Eigen::Vector3d diff = s * d - p_o;           // p_hat - p_o
+      const double dist_sq = diff.squaredNorm();
+      if (dist_sq >= reach_sq) continue;
+      const double dist = std::sqrt(dist_sq);
+      hidden = hidden || dist_sq <= d_c_sq;
+      if (!(dist > 0.0)) continue;                        // on the ray: no direction, eq. (8)
+      const double rho = std::max(0.0, dist - d_c);       // eq. (6)'s r_hat, at least 0
+      const double b = 1.0 - rho / params.kernel;
+      const double area = p_o.squaredNorm() / samples_per_sr;
+      a += (area * b * b / dist) * diff;                  // weight times e_hat, eq. (8)
+      ++f.pairs;
+    }
+    total += norm * a;
+    f.occluded += hidden ? 1 : 0;
+  }
+  if (f.n > 0) f.mean_push = total / static_cast<double>(f.n);
+  return f;
+}
+
+// ------------------------------------------------------------------------------------------------
+// 3. Stand-off and clearance
+
+Twist standoff_velocity(const Eigen::Vector3d& p_cam_roi, double roi_radius, double depth, double gain) {
+  Twist v = Twist::Zero();
+  if (!(depth > 0.0)) return v;
+  const double dist = p_cam_roi.norm();
+  const double inner = roi_radius - depth;
+  if (!(dist > 0.0) || dist >= inner) return v;
+  v.head<3>() = -gain * (inner - dist) * (p_cam_roi / dist);
+  return v;
+}
+
+Eigen::Vector3d clearance_velocity(const Points& obstacles, double samples_per_sr, const PersistentParams& params,
+                                   double* nearest) {
+  Eigen::Vector3d push = Eigen::Vector3d::Zero();
+  double near = std::numeric_limits<double>::infinity();
+  const double zone = params.clearance_zone, span = params.clearance_zone - params.clearance;
+  // A surface patch of this area at the clearance distance pushes at full speed.
+  const double full_area = 3.14159265358979323846 * params.clearance * params.clearance * 0.25;
+  for (const Eigen::Vector3d& p : obstacles) {
+    if (!is_valid_point(p)) continue;
+    const double r = p.norm();
+    near = std::min(near, r);
+    if (r >= zone) continue;
+    const double depth_in = std::min(1.0, (zone - r) / span);
+    const double area = r * r / samples_per_sr;
+    push -= (area * depth_in * depth_in / (full_area * r)) * p;
+  }
+  if (nearest) *nearest = near;
+  const double n = push.norm();
+  if (n > 1.0) push /= n;
+  return params.clearance_speed * push;
+}
+
+Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_cam_roi) {
+  const double n = p_cam_roi.norm();
+  if (!(n > 0.0)) return v;
+  const Eigen::Vector3d u = p_cam_roi / n;
+  return v - v.dot(u) * u;
+}
+
+// ------------------------------------------------------------------------------------------------
+// 4. Patience
+
+void PatienceState::observe(double t, std::size_t n, const Eigen::Vector3d& p_world_cam) {
+  if (n == 0) return;
+  if (t_detect < 0.0) t_detect = t;
+  if (static_cast<long>(n) > best_count) {
+    best_count = static_cast<long>(n);
+    p_world_best = p_world_cam;
+  }
+}
+
+bool PatienceState::holding(double t, const PersistentParams& params) const {
+  return params.patience && t_detect >= 0.0 && t - t_detect >= params.budget_s;
+}
+
+// ------------------------------------------------------------------------------------------------
+// 5. Search along the ROI sphere
+
+namespace {
+constexpr long kKeyBias = 1L << 20;  // voxel indices in [-2^20, 2^20): 5 km at 5 mm
+std::int64_t pack(long i, long j, long k) {
+  return (static_cast<std::int64_t>(i + kKeyBias) << 42) | (static_cast<std::int64_t>(j + kKeyBias) << 21) |
+         static_cast<std::int64_t>(k + kKeyBias);
+}
+long cell(double x, double e) { return std::lround(std::floor(x / e)); }
+}  // namespace
+
+ObstacleMap::ObstacleMap(const PersistentParams& params) : params_(params) {}
+
+std::int64_t ObstacleMap::key_of(long i, long j, long k) const { return pack(i, j, k); }
+std::int64_t ObstacleMap::key_of(const Eigen::Vector3d& p) const {
+  const double e = params_.search_voxel;
+  return pack(cell(p.x(), e), cell(p.y(), e), cell(p.z(), e));
+}
+
+void ObstacleMap::add_frame(const Points& obstacles_cam, const Eigen::Isometry3d& T_world_cam) {
+  std::vector<std::int64_t> keys;
+  keys.reserve(obstacles_cam.size());
+  for (const Eigen::Vector3d& p : obstacles_cam)
+    if (is_valid_point(p)) keys.push_back(key_of(T_world_cam * p));
+  std::sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  for (std::int64_t k : keys) ++count_[k];
+  frames_.push_back(std::move(keys));
+  while (frames_.size() > static_cast<std::size_t>(params_.search_frames)) {
+    for (std::int64_t k : frames_.front()) {
+      auto it = count_.find(k);
+      if (it != count_.end() && --it->second <= 0) count_.erase(it);
+    }
+    frames_.erase(frames_.begin());
+  }
+}
+
+bool ObstacleMap::occupied(const Eigen::Vector3d& p_world) const { return count_.count(key_of(p_world)) > 0; }
+
+double ObstacleMap::nearest(const Eigen::Vector3d& p, double radius) const {
+  const double e = params_.search_voxel;
+  const long n = static_cast<long>(std::ceil(radius / e));
+  const long ci = cell(p.x(), e), cj = cell(p.y(), e), ck = cell(p.z(), e);
+  double best = std::numeric_limits<double>::infinity();
+  for (long i = ci - n; i <= ci + n; ++i)
+    for (long j = cj - n; j <= cj + n; ++j)
+      for (long k = ck - n; k <= ck + n; ++k) {
+        if (!count_.count(key_of(i, j, k))) continue;
+        const Eigen::Vector3d c((static_cast<double>(i) + 0.5) * e, (static_cast<double>(j) + 0.5) * e,
+                                (static_cast<double>(k) + 0.5) * e);
+        best = std::min(best, (c - p).norm());
+      }
+  return best <= radius ? best : std::numeric_limits<double>::infinity();
+}
+
+namespace {
+// The OOI voxels and the points of their principal line extended past them by `extend`.
+Points targets_of(const Points& ooi_world, double extend, double step) {
+  Points t = ooi_world;
+  if (ooi_world.size() < 3 || !(extend > 0.0)) return t;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : ooi_world) c += p;
+  c /= static_cast<double>(ooi_world.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : ooi_world) C += (p - c) * (p - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
+  const Eigen::Vector3d axis = eig.eigenvectors().col(2);
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const auto& p : ooi_world) {
+    lo = std::min(lo, axis.dot(p - c));
+    hi = std::max(hi, axis.dot(p - c));
+  }
+  for (double s = step; s <= extend + 1e-12; s += step) {
+    t.push_back(c + (lo - s) * axis);
+    t.push_back(c + (hi + s) * axis);
+  }
+  return t;
+}
+
+// Share of the targets a camera at `eye` looking at `look` would see: within range, within
+// 20 degrees of the optical axis, and no occupied voxel on the segment (but near the target).
+double visible_share(const Points& targets, const ObstacleMap& map, const Eigen::Vector3d& eye, const Eigen::Vector3d& look,
+                     double range, const PersistentParams& params) {
+  if (targets.empty()) return 0.0;
+  const Eigen::Vector3d axis = (look - eye).normalized();
+  const double cos_fov = std::cos(20.0 * 3.14159265358979323846 / 180.0);
+  const double step = 0.8 * params.search_voxel;
+  std::size_t seen = 0;
+  for (const Eigen::Vector3d& q : targets) {
+    const Eigen::Vector3d v = q - eye;
+    const double dist = v.norm();
+    if (!(dist > 0.0) || dist > range) continue;
+    const Eigen::Vector3d dir = v / dist;
+    if (dir.dot(axis) < cos_fov) continue;
+    bool free = true;
+    for (double s = step; s < dist - params.neighbour && free; s += step) free = !map.occupied(eye + s * dir);
+    seen += free ? 1 : 0;
+  }
+  return static_cast<double>(seen) / static_cast<double>(targets.size());
+}
+}  // namespace
+
+ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen::Vector3d& p_world_roi,
+                   const Eigen::Vector3d& approach_dir_world, const Eigen::Vector3d& p_world_cam, double roi_radius,
+                   double range, const PersistentParams& params) {
+  ViewPlan plan;
+  if (ooi_world.empty() || !(approach_dir_world.norm() > 0.0)) return plan;
+  const Points targets = targets_of(ooi_world, params.search_extend, params.memory_voxel);
+  plan.score_current = visible_share(targets, map, p_world_cam, p_world_roi, range, params);
+  const Eigen::Vector3d a0 = approach_dir_world.normalized();
+  Eigen::Vector3d e1 = a0.cross(Eigen::Vector3d::UnitZ());
+  if (e1.norm() < 1e-6) e1 = a0.cross(Eigen::Vector3d::UnitX());
+  e1.normalize();
+  const Eigen::Vector3d e2 = a0.cross(e1);
+  const double rad = roi_radius - params.search_radius;
+  double best = -std::numeric_limits<double>::infinity();
+  for (int ring = 0; ring <= params.search_rings; ++ring) {
+    const double alpha = params.search_max_angle * ring / params.search_rings;
+    const int around = ring == 0 ? 1 : 8;
+    for (int k = 0; k < around; ++k) {
+      const double beta = 2.0 * 3.14159265358979323846 * k / around;
+      const Eigen::Vector3d d = std::cos(alpha) * a0 + std::sin(alpha) * (std::cos(beta) * e1 + std::sin(beta) * e2);
+      const Eigen::Vector3d eye = p_world_roi + rad * d;
+      if (std::isfinite(map.nearest(eye, params.clearance))) continue;  // too near a leaf
+      ++plan.candidates;
+      const double score = visible_share(targets, map, eye, p_world_roi, range, params);
+      // Prefer the nearer of two equal views (a metre of travel costs a tenth of the voxels).
+      const double value = score - 0.1 * (eye - p_world_cam).norm();
+      if (value > best) {
+        best = value;
+        plan.valid = true;
+        plan.p_world_target = eye;
+        plan.score_target = score;
+      }
+    }
+  }
+  return plan;
+}
+
+// ------------------------------------------------------------------------------------------------
+// One frame
+
+PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_cam, const Eigen::Isometry3d& T_world_cam,
+                               const Eigen::Vector3d& p_world_roi, double roi_radius, double range, double t, long frame,
+                               const DepthView* depth, double d_c, double samples_per_sr, const PersistentParams& params,
+                               PersistentState& state) {
+  PersistentStep out;
+  Points pts;
+  if (params.memory) {
+    state.memory.update(ooi_cam, T_world_cam, depth, frame);
+    pts = state.memory.points_in(T_world_cam);
+  } else {
+    pts = ooi_cam;
+  }
+  out.memory_size = state.memory.size();
+  const Eigen::Vector3d p_world_cam = T_world_cam.translation();
+  if (!ooi_cam.empty() && !(state.approach_dir_world.norm() > 0.0))
+    state.approach_dir_world = (p_world_cam - p_world_roi).normalized();
+  state.patience.observe(t, ooi_cam.size(), p_world_cam);
+  const Eigen::Vector3d p_cam_roi = T_world_cam.inverse() * p_world_roi;
+  out.field = occlusion_field(pts, obstacles_cam, d_c, samples_per_sr, params);
+  out.holding = state.patience.holding(t, params);
+
+  // 5. The search: re-planned every third frame from the remembered OOI and the obstacle map.
+  if (params.search) {
+    state.obstacles.add_frame(obstacles_cam, T_world_cam);
+    const bool inside = p_cam_roi.norm() <= roi_radius + 0.01;  // on the ROI boundary or in it
+    if (inside && frame % 3 == 0) {
+      Points ooi_world;
+      ooi_world.reserve(pts.size());
+      for (const auto& p : pts) ooi_world.push_back(T_world_cam * p);
+      const ViewPlan plan = plan_view(ooi_world, state.obstacles, p_world_roi, state.approach_dir_world, p_world_cam,
+                                      roi_radius, range, params);
+      // Hysteresis: a new target only when it is clearly better than the one being approached.
+      if (plan.valid && (!state.plan.valid || plan.score_target > state.plan.score_target + 0.5 * params.search_margin ||
+                         (state.plan.p_world_target - plan.p_world_target).norm() < 1e-9))
+        state.plan = plan;
+      else if (plan.valid)
+        state.plan.score_current = plan.score_current;
+    }
+  }
+  out.plan = state.plan;
+
+  Eigen::Vector3d v = Eigen::Vector3d::Zero();
+  const Eigen::Matrix3d R_cam_world = T_world_cam.linear().transpose();
+  const double to_target = state.plan.valid ? (state.plan.p_world_target - p_world_cam).norm() : 0.0;
+  if (out.holding) {
+    // Back to the best view, tangentially; eq. (3) and the stand-off keep the distance and aim.
+    v = params.hold_gain * (R_cam_world * (state.patience.p_world_best - p_world_cam));
+  } else if (params.search && state.plan.valid && to_target > 0.01 &&
+             state.plan.score_target > state.plan.score_current + params.search_margin) {
+    out.searching = true;
+    v = params.search_gain * (R_cam_world * (state.plan.p_world_target - p_world_cam));
+    if (v.norm() > params.search_speed) v *= params.search_speed / v.norm();
+  } else {
+    const Eigen::Vector3d& a = out.field.mean_push;
+    const double na = a.norm();
+    if (na > params.dead_zone) v = params.v_max * ((na - params.dead_zone) / na) * a;
+    if (v.norm() > params.v_max) v *= params.v_max / v.norm();
+  }
+  if (params.standoff) v = tangential(v, p_cam_roi);
+  v += clearance_velocity(obstacles_cam, samples_per_sr, params, &out.nearest_obstacle);
+  out.v_c2.head<3>() = v;
+  return out;
+}
+
+}  // namespace unveil

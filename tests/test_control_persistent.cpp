@@ -1,0 +1,250 @@
+// The persistent-unveil additions (control/persistent.hpp): the OOI memory, the normalised field,
+// the stand-off and the clearance, each against what its definition says.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <random>
+
+#include "unveil/control/persistent.hpp"
+#include "unveil/control/roi.hpp"
+
+using unveil::DepthView;
+using unveil::OoiMemory;
+using unveil::PersistentParams;
+using unveil::Points;
+using V3 = Eigen::Vector3d;
+
+namespace {
+// A depth image of a flat surface at depth z everywhere, for a camera with fx = fy = 100.
+DepthView flat_depth(float z) {
+  DepthView d;
+  d.width = 64;
+  d.height = 48;
+  d.fx = d.fy = 100.0;
+  d.cx = 32.0;
+  d.cy = 24.0;
+  d.z.assign(static_cast<std::size_t>(d.width * d.height), z);
+  return d;
+}
+// A square grid of obstacle points at depth z, x in [x0, x1], y in [y0, y1], spacing h.
+Points plate(double x0, double x1, double y0, double y1, double z, double h) {
+  Points p;
+  for (double x = x0; x <= x1 + 1e-12; x += h)
+    for (double y = y0; y <= y1 + 1e-12; y += h) p.emplace_back(x, y, z);
+  return p;
+}
+// Samples per steradian of a grid of spacing h at depth z: (z / h)^2.
+double sps(double z, double h) { return (z / h) * (z / h); }
+}  // namespace
+
+TEST_CASE("OOI memory keeps a point hidden behind an obstacle and drops one that frames see through",
+          "[control][persistent][memory]") {
+  PersistentParams p;
+  p.memory_voxel = 0.01;
+  p.memory_contradictions = 3;
+  OoiMemory mem(p);
+  const Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
+  const Points stalk = {V3(0.0, 0.0, 0.4), V3(0.0, 0.03, 0.4)};  // two voxels, on the optical axis
+  mem.update(stalk, T_world_cam, nullptr, 0);
+  REQUIRE(mem.size() == 2);
+  REQUIRE(mem.seen_last() == 2);
+
+  // Hidden: a leaf in front (depth 0.3 < 0.4) and no OOI point: nothing learnt, both kept.
+  const DepthView leaf = flat_depth(0.3f);
+  for (long f = 1; f <= 10; ++f) mem.update({}, T_world_cam, &leaf, f);
+  REQUIRE(mem.size() == 2);
+  const Points kept = mem.points_in(T_world_cam);
+  REQUIRE(kept.size() == 2);
+  CHECK((kept[0] - stalk[0]).norm() < 1e-12);  // the centroid of the one point in each voxel
+  CHECK((kept[1] - stalk[1]).norm() < 1e-12);
+
+  // Seen through (a return at 0.6 m behind the 0.4 m point): dropped at the third such frame.
+  const DepthView beyond = flat_depth(0.6f);
+  mem.update({}, T_world_cam, &beyond, 11);
+  mem.update({}, T_world_cam, &beyond, 12);
+  CHECK(mem.size() == 2);
+  // A consistent frame in between resets the count.
+  const DepthView at = flat_depth(0.4f);
+  mem.update({}, T_world_cam, &at, 13);
+  mem.update({}, T_world_cam, &beyond, 14);
+  mem.update({}, T_world_cam, &beyond, 15);
+  CHECK(mem.size() == 2);
+  mem.update({}, T_world_cam, &beyond, 16);
+  CHECK(mem.size() == 0);
+}
+
+TEST_CASE("OOI memory lives in the world frame and is bounded, least recently seen first", "[control][persistent][memory]") {
+  PersistentParams p;
+  p.memory_voxel = 0.01;
+  p.memory_max_voxels = 3;
+  OoiMemory mem(p);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = V3(1.0, 2.0, 3.0);
+  T.linear() = Eigen::AngleAxisd(0.7, V3(0, 1, 0)).toRotationMatrix();
+  const V3 p_cam(0.02, -0.01, 0.45);
+  mem.update({p_cam}, T, nullptr, 0);
+  // Seen from another pose, the remembered point is where the world has it.
+  Eigen::Isometry3d T2 = T;
+  T2.translation() += V3(0.1, 0, 0);
+  const Points in2 = mem.points_in(T2);
+  REQUIRE(in2.size() == 1);
+  CHECK((T2 * in2[0] - T * p_cam).norm() < 1e-12);
+  // Four more voxels over frames 1-4: the bound keeps the three most recently seen.
+  for (long f = 1; f <= 4; ++f) mem.update({p_cam + V3(0.05 * static_cast<double>(f), 0, 0)}, T, nullptr, f);
+  REQUIRE(mem.size() == 3);
+  const Points left = mem.points_in(T);
+  for (const V3& q : left) CHECK(q.x() > p_cam.x() + 0.07);  // frames 2, 3, 4 remain
+}
+
+TEST_CASE("occlusion field: zero when the neighbourhood is clear, pushes away from an edge, does not depend on density",
+          "[control][persistent][field]") {
+  PersistentParams p;
+  const double d_c = 1e-3;
+  // OOI points on a short vertical segment 0.5 m ahead.
+  Points ooi;
+  for (int k = -5; k <= 5; ++k) ooi.emplace_back(0.0, 0.01 * k, 0.5);
+
+  SECTION("clear: obstacles beyond the kernel give exactly zero") {
+    const Points far = plate(0.05, 0.2, -0.2, 0.2, 0.3, 0.004);  // every point > 3 cm from every ray at 0.3 m
+    const auto f = unveil::occlusion_field(ooi, far, d_c, sps(0.3, 0.004), p);
+    CHECK(f.pairs == 0);
+    CHECK(f.mean_push.norm() == 0.0);
+    // obstacles behind the OOI points (beyond |p_i| - neighbour) do not count either
+    const Points behind = plate(-0.2, 0.2, -0.2, 0.2, 0.49, 0.004);
+    CHECK(unveil::occlusion_field(ooi, behind, d_c, sps(0.49, 0.004), p).mean_push.norm() == 0.0);
+  }
+  SECTION("a leaf edge to the left of the rays pushes to the right (+x), eq. (8)'s direction") {
+    const Points leaf = plate(-0.2, -0.005, -0.2, 0.2, 0.3, 0.002);
+    const auto f = unveil::occlusion_field(ooi, leaf, d_c, sps(0.3, 0.002), p);
+    CHECK(f.mean_push.x() > 0.1);
+    CHECK(std::abs(f.mean_push.y()) < 0.05 * f.mean_push.x());
+    CHECK(f.occluded == 0);
+  }
+  SECTION("the same leaf sampled twice as densely gives the same field within 3 %") {
+    const double h = 0.003, z = 0.3;
+    const Points coarse = plate(-0.2, 0.0, -0.2, 0.2, z, h), fine = plate(-0.2, 0.0, -0.2, 0.2, z, h / 2);
+    const auto a = unveil::occlusion_field(ooi, coarse, d_c, sps(z, h), p);
+    const auto b = unveil::occlusion_field(ooi, fine, d_c, sps(z, h / 2), p);
+    REQUIRE(a.mean_push.norm() > 0.05);
+    CHECK(b.pairs > 3 * a.pairs);
+    CHECK((a.mean_push - b.mean_push).norm() < 0.03 * a.mean_push.norm());
+    // and doubling the OOI points (each twice) leaves the mean unchanged
+    Points twice = ooi;
+    twice.insert(twice.end(), ooi.begin(), ooi.end());
+    const auto c = unveil::occlusion_field(twice, coarse, d_c, sps(z, h), p);
+    CHECK((c.mean_push - a.mean_push).norm() < 1e-12);
+  }
+  SECTION("a straight edge through the ray gives the closed form 1 + 4 d_c/kernel + 6 (d_c/kernel)^2") {
+    const double z = 0.3, h = 0.0005;
+    Points one = {V3(0, 0, 0.5)};
+    const Points half = plate(-0.04, -d_c * 0.5, -0.04, 0.04, z, h);  // edge d_c/2 left of the ray
+    const auto f = unveil::occlusion_field(one, half, d_c, sps(z, h), p);
+    CHECK(f.occluded == 1);
+    // 6 / kernel^2 times the integral of (1 - max(0, rho - d_c) / kernel)^2 cos(phi) over the half disk
+    const double q = d_c / p.kernel;
+    CHECK(f.mean_push.x() == Approx(1.0 + 4.0 * q + 6.0 * q * q).epsilon(0.03));
+  }
+}
+
+TEST_CASE("stand-off pushes the camera out only deeper than r - depth; tangential removes the radial part",
+          "[control][persistent][standoff]") {
+  const double r = 0.4, depth = 0.06, gain = 2.0;
+  // ROI centre 0.2 m ahead: 0.14 m too deep, pushed back along -z at gain * 0.14.
+  const auto v = unveil::standoff_velocity(V3(0, 0, 0.2), r, depth, gain);
+  CHECK(v.head<3>().isApprox(V3(0, 0, -gain * 0.14)));
+  CHECK(v.tail<3>().norm() == 0.0);
+  CHECK(unveil::standoff_velocity(V3(0, 0, 0.35), r, depth, gain).norm() == 0.0);
+  CHECK(unveil::standoff_velocity(V3(0, 0, 0.2), r, 0.0, gain).norm() == 0.0);  // off
+  const V3 t = unveil::tangential(V3(1, 2, 3), V3(0, 0, 0.3));
+  CHECK(t.isApprox(V3(1, 2, 0)));
+}
+
+TEST_CASE("clearance pushes away from near obstacle points and reports the nearest", "[control][persistent][clearance]") {
+  PersistentParams p;
+  const double h = 0.002, z = 0.08;  // a leaf 8 cm ahead: inside the 12 cm zone
+  const Points leaf = plate(-0.03, 0.03, -0.03, 0.03, z, h);
+  double nearest = 0.0;
+  const V3 v = unveil::clearance_velocity(leaf, sps(z, h), p, &nearest);
+  CHECK(nearest == Approx(z));
+  CHECK(v.z() < -0.5 * p.clearance_speed);
+  CHECK(v.norm() <= p.clearance_speed + 1e-12);
+  const Points far = plate(-0.03, 0.03, -0.03, 0.03, 0.3, h);
+  CHECK(unveil::clearance_velocity(far, sps(0.3, h), p, &nearest).norm() == 0.0);
+}
+
+TEST_CASE("persistent v_c2 is zero for a fully unveiled OOI and bounded for a hidden one", "[control][persistent]") {
+  PersistentParams p;
+  p.search = false;  // the local field alone
+  unveil::PersistentState st(p);
+  const Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const V3 roi(0, 0, 0.4);
+  Points ooi;
+  for (int k = -5; k <= 5; ++k) ooi.emplace_back(0.0, 0.01 * k, 0.45);
+  const Points clear = plate(0.1, 0.3, -0.2, 0.2, 0.6, 0.004);  // beside and behind: no push
+  auto s = unveil::persistent_v_c2(ooi, clear, T, roi, 0.4, 0.5, 0.0, 0, nullptr, 1e-3, sps(0.6, 0.004), p, st);
+  CHECK(s.v_c2.norm() == 0.0);
+  CHECK(s.memory_size > 0);
+  // The stalk now behind a leaf that covers its left half: the memory keeps it, v_c2 moves the
+  // camera right (away from the leaf, tangentially to the ROI sphere), no faster than v_max.
+  const Points leaf = plate(-0.2, 0.0, -0.2, 0.2, 0.3, 0.002);
+  s = unveil::persistent_v_c2({}, leaf, T, roi, 0.4, 0.5, 0.1, 1, nullptr, 1e-3, sps(0.3, 0.002), p, st);
+  CHECK(s.v_c2.x() > 0.0);
+  CHECK(std::abs(s.v_c2.z()) < 1e-12);
+  CHECK(s.v_c2.head<3>().norm() <= p.v_max + 1e-12);
+  CHECK(s.v_c2.tail<3>().norm() == 0.0);
+  // Without the memory there is nothing to unveil: n = 0, v_c2 = 0 as in the paper.
+  PersistentParams off = p;
+  off.memory = false;
+  unveil::PersistentState st2(off);
+  s = unveil::persistent_v_c2({}, leaf, T, roi, 0.4, 0.5, 0.1, 1, nullptr, 1e-3, sps(0.3, 0.002), off, st2);
+  CHECK(s.v_c2.norm() == 0.0);
+}
+
+TEST_CASE("persistent parameters are validated field by field", "[control][persistent]") {
+  PersistentParams p;
+  CHECK(p.validate().empty());
+  p.clearance_zone = p.clearance;
+  CHECK(p.validate().find("clearance_zone") != std::string::npos);
+  p = PersistentParams{};
+  p.memory_max_voxels = 0;
+  CHECK(p.validate().find("memory_max_voxels") != std::string::npos);
+  p = PersistentParams{};
+  p.dead_zone = 1.0;
+  CHECK(p.validate().find("dead_zone") != std::string::npos);
+}
+
+TEST_CASE("occlusion field equals its definition summed over every pair (the box prefilter loses none)",
+          "[control][persistent][field][oracle]") {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  PersistentParams p;
+  const double d_c = 1e-3, samples = 2e5;
+  for (int trial = 0; trial < 20; ++trial) {
+    Points ooi, obs;
+    const V3 centre(0.1 * u(rng), 0.1 * u(rng), 0.45 + 0.05 * u(rng));
+    for (int k = 0; k < 15; ++k) ooi.push_back(centre + V3(0.004 * u(rng), 0.03 * u(rng), 0.004 * u(rng)));
+    for (int k = 0; k < 3000; ++k) obs.emplace_back(0.25 * u(rng), 0.25 * u(rng), 0.45 + 0.3 * u(rng));
+    const auto f = unveil::occlusion_field(ooi, obs, d_c, samples, p);
+    // The definition, written out: every pair, no prefilter.
+    V3 total = V3::Zero();
+    std::size_t pairs = 0;
+    for (const V3& pi : ooi) {
+      const V3 d = pi.normalized();
+      V3 a = V3::Zero();
+      for (const V3& po : obs) {
+        const double s = d.dot(po);
+        if (!(s > 0.0 && s < pi.norm() - p.neighbour)) continue;
+        const V3 diff = s * d - po;
+        const double rho = std::max(0.0, diff.norm() - d_c);
+        if (!(rho < p.kernel) || diff.norm() == 0.0) continue;
+        const double b = 1.0 - rho / p.kernel;
+        a += po.squaredNorm() / samples * b * b * diff.normalized();
+        ++pairs;
+      }
+      total += 6.0 / (p.kernel * p.kernel) * a;
+    }
+    total /= static_cast<double>(ooi.size());
+    CHECK(f.pairs == pairs);
+    CHECK(f.m == obs.size());
+    CHECK((f.mean_push - total).norm() <= 1e-9 * std::max(1.0, total.norm()));
+  }
+}
