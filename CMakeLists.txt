@@ -1,7 +1,7 @@
 # unveil: reaching and unveiling a partly occluded object of interest (Papageorgiou et al.).
 cmake_minimum_required(VERSION 3.16)
 # C is declared on purpose: PCL 1.13's config pulls VTK 9.1, whose config needs MPI::MPI_C.
-project(unveil VERSION 0.1.0 LANGUAGES C CXX)
+project(unveil VERSION 0.2.0 LANGUAGES C CXX)
 
 option(UNVEIL_BUILD_APPS "Build the unveil command-line tool" ON)
 option(UNVEIL_BUILD_TESTS "Build the Catch2 test suite" ON)
@@ -15,10 +15,17 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
 include(UnveilWarnings)
 include(UnveilDependencies)
 
 add_subdirectory(lib)
+
+# unveil/version.hpp, from the project's version above: the library installs it, the tool prints it
+# (`unveil --version`).
+configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/unveil/version.hpp @ONLY)
+target_include_directories(unveil PUBLIC $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>)
+install(FILES ${PROJECT_BINARY_DIR}/include/unveil/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/unveil)
 if(UNVEIL_BUILD_APPS)
   add_subdirectory(apps)
 endif()

@@ -52,7 +52,7 @@ case "${1:-}" in
     ctest --preset asan -j "$JOBS"
     ;;
   demo)
-    # Issue 7: the closed loop of Section VI on the default vine scene (UR5e + D435 + pipeline),
+    # The closed loop of Section VI on the default vine scene (UR5e + D435 + pipeline),
     # recorded into out/demo/ with the paper's figures, then a short summary table.
     build >/dev/null
     mkdir -p out/demo

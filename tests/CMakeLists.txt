@@ -16,3 +16,10 @@ catch_discover_tests(unveil_tests)
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer-work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
+
+# `unveil --version` prints the project's version (CMakeLists.txt, project(... VERSION ...)).
+if(TARGET unveil_cli)
+  string(REPLACE "." "\\." UNVEIL_VERSION_REGEX "${PROJECT_VERSION}")
+  add_test(NAME cli_version COMMAND unveil_cli --version)
+  set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "^unveil ${UNVEIL_VERSION_REGEX}\n$")
+endif()

@@ -1,5 +1,5 @@
 // The stage subcommands (undersample, voxel, crop, segment) and velocity --prune from the shell:
-// files and pipes, the pipeline of issue 4 against the same stages in code, and bad input.
+// files and pipes, the shell pipeline against the same stages in code, and bad input.
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -205,7 +205,7 @@ TEST_CASE("cli stages: an existing output file is replaced whole or not at all",
   CHECK(files_in(d) == 3);
 }
 
-TEST_CASE("cli bench: --json has the keys of issue 4", "[cli][stage][bench]") {
+TEST_CASE("cli bench: --json has every documented key", "[cli][stage][bench]") {
   const test::RunResult r = test::run_unveil("bench --json --reps 1 --brute-reps 1 --brute-reps-full 0 --no-scaling");
   INFO(r.err);
   REQUIRE(r.exit_code == 0);

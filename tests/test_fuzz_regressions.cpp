@@ -77,7 +77,7 @@ TEST_CASE("fuzz regression: a control YAML whose parse error quotes a control by
 
 TEST_CASE("fuzz regression: a malformed control YAML that hung yaml-cpp's LoadAll returns", "[fuzz]") {
   // Found by fuzz_control_yaml (a timeout): YAML::LoadAll loops forever on ",? [, \0"; the
-  // second-document check no longer goes through it. yaml-cpp's Load reads this as null.
+  // second-document check does not go through it. yaml-cpp's Load reads this as null.
   const std::string text = test::read_file(test::source_path("tests/fuzz/regressions/control_yaml_loadall_hang.yaml"));
   unveil::ControlParams params;
   CHECK(error_of([&] { unveil::apply_control_yaml_text(text, "c.yaml", params, nullptr); }) == "(no error)");

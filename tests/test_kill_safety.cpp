@@ -1,4 +1,4 @@
-// Recordings are never lost (issue 8, part 5): `unveil vine --out DIR` killed with SIGKILL mid-run
+// Recordings are never lost: `unveil vine --out DIR` killed with SIGKILL mid-run
 // leaves every frame it reported (a row in frames.csv) complete and readable, `unveil replay DIR`
 // processes them all, and an existing non-empty output directory is refused unless --force.
 #include <signal.h>

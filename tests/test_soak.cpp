@@ -1,4 +1,4 @@
-// A short soak (issue 8, part 4): `unveil soak` on 2 random vine scenes x 3 s with wind and a
+// A short soak: `unveil soak` on 2 random vine scenes x 3 s with wind and a
 // camera outage in each, starting 0.45 m from the ROI centre so that the stalk is seen (and v_c2 is
 // non-zero, in one run at least) before and after the outage: no crash, v_c2 dropped after the stepper's timeout during the outage and
 // picked up again after it, joint limits respected, memory reported.

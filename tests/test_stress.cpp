@@ -41,7 +41,7 @@ TEST_CASE("bounds: U is |u| at r_hat_min and bounds |u| over the whole influence
     CHECK(repulsive_speed(r, p.d_0) <= U * (1 + 1e-12));
   }
   CHECK(pair_rotation_bound(p) == Approx(U / p.lever_min));
-  // ~ ln(d_0 / (2 r_hat_min)) / r_hat_min for r_hat_min << d_0 (the README's estimate).
+  // ~ ln(d_0 / (2 r_hat_min)) / r_hat_min for r_hat_min << d_0 (docs/reliability.md).
   p.r_hat_min = 1e-8;
   CHECK(pair_speed_bound(p) == Approx(std::log(p.d_0 / (2 * p.r_hat_min)) / p.r_hat_min).epsilon(1e-3));
   // Invalid parameters have no bound.

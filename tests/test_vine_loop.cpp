@@ -63,7 +63,7 @@ TEST_CASE("vine loop: a short run on the default scene reaches the ROI and raise
   CHECK(s.final_distance_m <= s.roi_radius_m + 0.01);   // objective 1
   CHECK(s.final_theta_rad < 0.1);                       // objective 2
   // Objective 3: at the end the pipeline sees at least three times the stalk points of the first
-  // detection (issue 7's target), and the renderer's truth agrees: a larger share of the stalk is
+  // detection, and the renderer's truth agrees: a larger share of the stalk is
   // visible than at first detection, and most of it. Reach-only on the same scene ends lower.
   CHECK(s.visible_first_detection > 50);
   CHECK(s.visible_final >= 3 * s.visible_first_detection);
@@ -98,10 +98,10 @@ TEST_CASE("vine loop: the defaults are the paper's gains, the filter on v_c2 and
   CHECK(cfg.loop.low_pass_pole == -2.5);
   CHECK(cfg.loop.low_pass_input == LowPassInput::v_c2);
   CHECK(c.r_hat_min == lib.r_hat_min);
-  CHECK(c.lever_min > lib.lever_min);  // the loop's choice (README), not the library default
+  CHECK(c.lever_min > lib.lever_min);  // the loop's choice (docs/results.md), not the library default
   CHECK(c.lever_min < c.roi_radius);
   CHECK(c.validate().empty());
-  CHECK(lib.r_hat_min <= 0.05 * lib.d_0);  // issue 2: the library default stays a numerical guard
+  CHECK(lib.r_hat_min <= 0.05 * lib.d_0);  // the library default stays a numerical guard
 }
 
 TEST_CASE("vine loop: reach-only moves on v_c1 alone", "[vine]") {

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Issue 7, deliverable 5: the paper's controller against reach-only (v_c1 alone) over random vine
+"""The paper's controller against reach-only (v_c1 alone) over random vine
 scenes. Runs `unveil vine --random-scene S --controller C --quiet` for S = FIRST..FIRST+N-1 and both
 controllers, keeps each run's summary JSON in CACHE/C_S.json (a rerun skips the runs already there,
 so an interrupted table resumes), and prints a markdown table:
@@ -10,7 +10,7 @@ so an interrupted table resumes), and prints a markdown table:
 
 Usage: vine_scenes_table.py [--unveil EXE] [--scenes N] [--first S] [--cache DIR] [--duration T]
                             [-- extra unveil vine options]
-Example (the README's table):
+Example (the table of docs/results.md):
   nice -n 5 apps/plots/vine_scenes_table.py --unveil build/bin/unveil --scenes 20 --cache out/vine_table
 """
 import argparse
@@ -19,8 +19,8 @@ import os
 import subprocess
 import sys
 
-TOL_M = 0.005      # "inside the ROI": distance <= r + a few mm (issue 7)
-THETA_RAD = 0.05   # "centred": theta below 0.05 rad (issue 7)
+TOL_M = 0.005      # "inside the ROI": distance <= r + a few mm
+THETA_RAD = 0.05   # "centred": theta below 0.05 rad
 
 
 def run(exe, seed, controller, duration, extra, cache):

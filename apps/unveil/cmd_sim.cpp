@@ -1,4 +1,4 @@
-// unveil sim: the random-scene benchmark of Section V (issue 6). Parses, runs the library's
+// unveil sim: the random-scene benchmark of Section V. Parses, runs the library's
 // benchmark (lib/include/unveil/sim/paper_sim.hpp), prints one JSON object on stdout, and with
 // --out writes one CSV row per scene plus the figures (Fig. 4-like scene, Fig. 5a, Fig. 5b).
 #include <sys/wait.h>

@@ -1,6 +1,5 @@
 // unveil soak: the closed loop of Section VI (run_vine_loop) on consecutive random vine scenes with
-// wind, for a given total of simulated time, each run with a camera outage part-way (issue 8,
-// part 4). Per run it checks, with an observer on every robot cycle and frame:
+// wind, for a given total of simulated time, each run with a camera outage part-way. Per run it checks, with an observer on every robot cycle and frame:
 //   - dropped: during the outage, once the held v_c2 is older than the stepper's timeout, the loop
 //     runs on v_c1 alone (the v_c2 used is 0 and the summary counts stale cycles);
 //   - resumed: the first frame after the outage is used again (the v_c2 of the first cycle after

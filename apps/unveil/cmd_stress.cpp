@@ -1,4 +1,4 @@
-// unveil stress: numerical stress of the control law and of the UR5e stepper (issue 8).
+// unveil stress: numerical stress of the control law and of the UR5e stepper.
 //
 // Control law: N random labeled clouds with random parameter sets, degenerate on purpose
 // (coincident points, obstacles exactly on a ray and within d_c of it, obstacles just in front of

@@ -3,6 +3,7 @@
 #include <iostream>
 
 #include "registry.hpp"
+#include "unveil/version.hpp"
 
 namespace unveil::app {
 std::vector<Subcommand>& registry() {
@@ -15,6 +16,7 @@ int main(int argc, char** argv) {
   using unveil::app::registry;
   CLI::App app{"unveil: reach a region of interest and unveil a partly occluded object of interest\n"
                "from the classified point cloud of an eye-in-hand camera (Papageorgiou, Koutras, Doulgeri)."};
+  app.set_version_flag("--version", "unveil " UNVEIL_VERSION_STRING);
   app.option_defaults()->always_capture_default();
   app.require_subcommand(1);
   auto subs = registry();

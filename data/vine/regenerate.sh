@@ -2,7 +2,7 @@
 # Regenerates the fixture frames of data/vine/ from data/vine/scene.yaml: five frames of the virtual
 # RealSense D435 along an approach to the grape cluster, 5x undersampled (every 5th point of the
 # organized 1280x720 frame, so 256x720), binary_compressed, with the truth label (1 = stalk), each
-# with a JSON sidecar (pose T_world_cam, ROI, stalk pixel counts, visible fraction; see README).
+# with a JSON sidecar (pose T_world_cam, ROI, stalk pixel counts, visible fraction; see docs/simulation.md).
 #
 #   data/vine/regenerate.sh [UNVEIL_EXE] [OUT_DIR]      (defaults: $UNVEIL or `unveil`; data/vine)
 #

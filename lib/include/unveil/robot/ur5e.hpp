@@ -1,7 +1,7 @@
 // A kinematic UR5e: Universal Robots' published DH table, forward kinematics of the flange and
 // of the eye-in-hand camera, and the camera's geometric Jacobian. Eigen only.
 //
-// Frames and names (see the README): T_A_B maps coordinates in frame B to frame A, so
+// Frames and names (see docs/design.md): T_A_B maps coordinates in frame B to frame A, so
 // p_A = T_A_B * p_B. `base` is the DH base frame of the arm (the world frame {0} of the paper,
 // Section III), `flange` is the DH frame 6 (tool flange), `cam` is the camera optical frame
 // (z forward, x right, y down). Joint order base to wrist 3, radians.

@@ -100,7 +100,7 @@ Eigen::Isometry3d base_from_xyz_yaw(double x, double y, double z, double yaw);
 JointVector solve_camera_ik(const Ur5e& arm, const Eigen::Isometry3d& T_base_cam_goal, const StepperParams& limits);
 
 /// The vine loop's control parameters: the paper's gains (ControlParams' defaults) with the clamps
-/// chosen for the loop (see VineLoopConfig::loop and the README).
+/// chosen for the loop (see VineLoopConfig::loop and docs/results.md).
 ControlParams vine_control_params();
 /// The vine loop's two-rate parameters: 2 ms, pole -2.5 on v_c2 only, vine_control_params().
 TwoRateLoopParams vine_loop_params();
@@ -114,7 +114,7 @@ struct VineLoopConfig {
   /// unfiltered; filtering it made the fast approach overshoot the ROI by 0.17 m, into the leaves),
   /// paper gains (k_p = k_o = 5, r = 0.4), limits, v_c2 timeout. loop.control is also the
   /// pipeline's control: d_c = 1e-3, d_0 = 0.01, k = 0.05, r_hat_min = 1e-4 and lever_min = 5 cm
-  /// (vine_control_params(); the README gives the measurements behind both choices).
+  /// (vine_control_params(); docs/results.md gives the measurements behind both choices).
   TwoRateLoopParams loop = vine_loop_params();
   double ooi_range_m = 0.5;   ///< detection range of the stalk [m], Section VI
   int every = 5;              ///< uniform undersampling of the 1280x720 frame, Section VI
@@ -128,7 +128,7 @@ struct VineLoopConfig {
   Eigen::Isometry3d T_world_base = default_T_world_base();
   Eigen::Isometry3d T_flange_cam = default_d435_mount();
   std::optional<JointVector> q0;  ///< start joints; else IK to the scene's approach start
-  /// Saturation of v_c2 before it is added to v_c1 (not in the paper; see the README): v_c2 is
+  /// Saturation of v_c2 before it is added to v_c1 (not in the paper; see docs/results.md): v_c2 is
   /// scaled by min(1, v_c2_max_linear / |v|, v_c2_max_angular / |w|), which keeps its direction
   /// (the same rotation about the same pivots, eq. (9)-(11)). On dense clouds the paper's gains give
   /// |v_c2| of 1e5-1e6; unscaled, the stepper's uniform speed scaling then drowns v_c1 and the
