@@ -23,11 +23,12 @@ add_subdirectory(lib)
 
 # unveil/version.hpp, from the project's version above: the library installs it, the tool prints it
 # (`unveil --version`).
+# In the build tree only the tool includes it; installed, it sits beside the other headers.
 configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/unveil/version.hpp @ONLY)
-target_include_directories(unveil PUBLIC $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>)
 install(FILES ${PROJECT_BINARY_DIR}/include/unveil/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/unveil)
 if(UNVEIL_BUILD_APPS)
   add_subdirectory(apps)
+  target_include_directories(unveil_cli PRIVATE ${PROJECT_BINARY_DIR}/include)
 endif()
 if(UNVEIL_BUILD_TESTS)
   enable_testing()

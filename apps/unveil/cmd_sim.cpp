@@ -14,6 +14,7 @@
 
 #include "common.hpp"
 #include "registry.hpp"
+#include "sim_summary.hpp"
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/io/error.hpp"
 #include "unveil/io/pcd.hpp"
@@ -52,23 +53,6 @@ std::string fmt(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.9g", v);
   return buf;
-}
-
-nlohmann::json num_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
-
-std::string csv_header() {
-  return "scene,controller,initial_visible,final_visible,success,settled,duration_s,path_length_m,"
-         "final_distance_roi_m,max_distance_roi_m,stayed_in_roi,end_time_s,steps,v_c2_evaluations,"
-         "clamped_evaluations\n";
-}
-
-std::string csv_row(const SceneResult& r, SimController c) {
-  std::ostringstream os;
-  os << r.index << ',' << controller_name(c) << ',' << fmt(r.initial_visible) << ',' << fmt(r.final_visible) << ','
-     << (r.success ? 1 : 0) << ',' << (r.settled ? 1 : 0) << ',' << fmt(r.duration) << ',' << fmt(r.path_length)
-     << ',' << fmt(r.final_distance_roi) << ',' << fmt(r.max_distance_roi) << ',' << (r.stayed_in_roi ? 1 : 0) << ','
-     << fmt(r.end_time) << ',' << r.steps << ',' << r.v_c2_evaluations << ',' << r.clamped_evaluations << '\n';
-  return os.str();
 }
 
 nlohmann::json vec3(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
@@ -162,7 +146,7 @@ int run(const Options& o) {
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (el < 3.0 || el - last_print < 2.0) return;
     last_print = el;
-    const double eta = done > 0 ? el * (total - done) / done : 0.0;
+    const double eta = done > 0 ? el * static_cast<double>(total - done) / static_cast<double>(done) : 0.0;
     std::cerr << "unveil sim: " << done << "/" << total << " scenes, " << fmt(el) << " s elapsed, ~"
               << static_cast<long>(eta) << " s left" << std::endl;
   };
@@ -180,30 +164,13 @@ int run(const Options& o) {
   j["controller"] = controller_name(controller);
   j["preset"] = o.preset;
   j["seed"] = seed;
-  j["scenes"] = s.scenes;
+  put_summary(j, s);
   j["scenes_total"] = scenes;
   j["shard"] = std::to_string(shard_i) + "/" + std::to_string(shard_k);
   j["first_scene"] = first;
-  j["successes"] = s.successes;
-  j["success_rate"] = s.success_rate;
-  j["success_rate_ci95"] = {s.success_rate_ci95.first, s.success_rate_ci95.second};
-  j["initial_visible_mean"] = s.initial_visible_mean;
-  j["final_visible_mean"] = s.final_visible_mean;
-  j["duration_mean_s"] = num_or_null(s.duration_mean_s);
-  j["duration_median_s"] = num_or_null(s.duration_median_s);
-  j["settled"] = s.settled;
-  j["zero_initial"] = s.zero_initial;
-  j["success_rate_visible_start"] = s.success_rate_visible_start;
-  j["success_rate_visible_start_ci95"] = {s.success_rate_visible_start_ci95.first,
-                                          s.success_rate_visible_start_ci95.second};
-  j["path_length_mean_m"] = s.path_length_mean;
-  j["final_distance_roi_mean_m"] = s.final_distance_roi_mean;
-  j["stayed_in_roi_rate"] = s.stayed_in_roi_rate;
-  j["scenes_with_clamping"] = s.scenes_with_clamping;
-  j["v_c2_evaluations_mean"] = s.v_c2_evaluations_mean;
-  j["steps_mean"] = s.steps_mean;
   j["dt_s"] = params.dt;
   j["t_max_s"] = params.t_max;
+  j["r_hat_min_m"] = params.control.r_hat_min;
   j["settle"] = {{"linear_m_s", params.settle_linear}, {"angular_rad_s", params.settle_angular},
                  {"hold_s", params.settle_hold}};
   j["ooi_points"] = preset.ooi_points;
@@ -214,8 +181,8 @@ int run(const Options& o) {
 
   if (!o.out.empty()) {
     const fs::path dir(o.out);
-    std::string csv = shard_i == 1 ? csv_header() : std::string();  // shards 2..K: no header, so they concatenate
-    for (const auto& r : results) csv += csv_row(r, controller);
+    std::string csv = shard_i == 1 ? sim_csv_header() : std::string();  // shards 2..K: no header, so they concatenate
+    for (const auto& r : results) csv += sim_csv_row(r, controller);
     write_file_atomic((dir / "scenes.csv").string(), csv);
     write_file_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
     // The Fig. 4-like scene: --figure-scene, else the first scene of this run with an occluded start.

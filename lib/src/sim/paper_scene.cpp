@@ -110,7 +110,7 @@ std::size_t visible_mask(const Pose& T_world_cam, const Scene& scene, std::vecto
 double visible_fraction(const Pose& T_world_cam, const Scene& scene) {
   std::vector<char> mask;
   const std::size_t n = visible_mask(T_world_cam, scene, mask);
-  return scene.p_world_ooi.empty() ? 0.0 : static_cast<double>(n) / scene.p_world_ooi.size();
+  return scene.p_world_ooi.empty() ? 0.0 : static_cast<double>(n) / static_cast<double>(scene.p_world_ooi.size());
 }
 
 Calibration calibrate_visibility_radius(const PaperPreset& preset, std::uint64_t seed, std::size_t scenes,

@@ -435,22 +435,22 @@ Summary summarize(const std::vector<SceneResult>& results) {
   s.settled = durations.size();
   if (s.scenes > 0) {
     const double n = static_cast<double>(s.scenes);
-    s.success_rate = s.successes / n;
+    s.success_rate = static_cast<double>(s.successes) / n;
     s.initial_visible_mean = iv / n;
     s.final_visible_mean = fv / n;
     s.path_length_mean = pl / n;
     s.final_distance_roi_mean = fd / n;
-    s.stayed_in_roi_rate = in_roi / n;
+    s.stayed_in_roi_rate = static_cast<double>(in_roi) / n;
     s.v_c2_evaluations_mean = v2 / n;
     s.steps_mean = st / n;
   }
   s.success_rate_ci95 = wilson_interval(s.successes, s.scenes);
-  if (s.visible_start > 0) s.success_rate_visible_start = static_cast<double>(s.successes_visible_start) / s.visible_start;
+  if (s.visible_start > 0) s.success_rate_visible_start = static_cast<double>(s.successes_visible_start) / static_cast<double>(s.visible_start);
   s.success_rate_visible_start_ci95 = wilson_interval(s.successes_visible_start, s.visible_start);
   if (!durations.empty()) {
     double sum = 0;
     for (double d : durations) sum += d;
-    s.duration_mean_s = sum / durations.size();
+    s.duration_mean_s = sum / static_cast<double>(durations.size());
     std::sort(durations.begin(), durations.end());
     const std::size_t m = durations.size();
     s.duration_median_s = m % 2 ? durations[m / 2] : 0.5 * (durations[m / 2 - 1] + durations[m / 2]);

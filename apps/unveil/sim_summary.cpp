@@ -1,0 +1,124 @@
+#include "sim_summary.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+
+#include "unveil/io/error.hpp"
+
+namespace unveil::app {
+namespace {
+
+std::string exact(double v) {
+  if (std::isnan(v)) return "nan";
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream is(line);
+  while (std::getline(is, cell, ',')) out.push_back(cell);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+double parse_real(const std::string& text, const std::string& where, const char* column) {
+  if (text == "nan") return std::nan("");
+  char* end = nullptr;
+  const double v = text.empty() ? 0.0 : std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v))
+    throw Error(where + ": " + column + " '" + text + "' is not a number");
+  return v;
+}
+
+std::uint64_t parse_whole(const std::string& text, const std::string& where, const char* column) {
+  if (text.empty() || text.size() > 19 || text.find_first_not_of("0123456789") != std::string::npos)
+    throw Error(where + ": " + column + " '" + text + "' is not a whole number");
+  return std::stoull(text);
+}
+
+bool parse_flag(const std::string& text, const std::string& where, const char* column) {
+  if (text != "0" && text != "1") throw Error(where + ": " + column + " '" + text + "' is not 0 or 1");
+  return text == "1";
+}
+
+}  // namespace
+
+nlohmann::json num_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+std::string sim_csv_header() {
+  return "scene,controller,initial_visible,final_visible,success,settled,duration_s,path_length_m,"
+         "final_distance_roi_m,max_distance_roi_m,stayed_in_roi,end_time_s,steps,v_c2_evaluations,"
+         "clamped_evaluations\n";
+}
+
+std::string sim_csv_row(const SceneResult& r, SimController c) {
+  std::ostringstream os;
+  os << r.index << ',' << controller_name(c) << ',' << exact(r.initial_visible) << ',' << exact(r.final_visible)
+     << ',' << (r.success ? 1 : 0) << ',' << (r.settled ? 1 : 0) << ',' << exact(r.duration) << ','
+     << exact(r.path_length) << ',' << exact(r.final_distance_roi) << ',' << exact(r.max_distance_roi) << ','
+     << (r.stayed_in_roi ? 1 : 0) << ',' << exact(r.end_time) << ',' << r.steps << ',' << r.v_c2_evaluations << ','
+     << r.clamped_evaluations << '\n';
+  return os.str();
+}
+
+SceneResult parse_sim_csv_row(const std::string& line, const std::string& where, std::string& controller) {
+  const std::vector<std::string> c = split(line);
+  if (c.size() != 15) throw Error(where + ": " + std::to_string(c.size()) + " columns, scenes.csv rows have 15");
+  SceneResult r;
+  r.index = parse_whole(c[0], where, "scene");
+  controller = c[1];
+  r.initial_visible = parse_real(c[2], where, "initial_visible");
+  r.final_visible = parse_real(c[3], where, "final_visible");
+  r.success = parse_flag(c[4], where, "success");
+  r.settled = parse_flag(c[5], where, "settled");
+  r.duration = parse_real(c[6], where, "duration_s");
+  r.path_length = parse_real(c[7], where, "path_length_m");
+  r.final_distance_roi = parse_real(c[8], where, "final_distance_roi_m");
+  r.max_distance_roi = parse_real(c[9], where, "max_distance_roi_m");
+  r.stayed_in_roi = parse_flag(c[10], where, "stayed_in_roi");
+  r.end_time = parse_real(c[11], where, "end_time_s");
+  r.steps = parse_whole(c[12], where, "steps");
+  r.v_c2_evaluations = parse_whole(c[13], where, "v_c2_evaluations");
+  r.clamped_evaluations = parse_whole(c[14], where, "clamped_evaluations");
+  return r;
+}
+
+void put_summary(nlohmann::json& j, const Summary& s) {
+  j["scenes"] = s.scenes;
+  j["successes"] = s.successes;
+  j["success_rate"] = s.success_rate;
+  j["success_rate_ci95"] = {s.success_rate_ci95.first, s.success_rate_ci95.second};
+  j["initial_visible_mean"] = s.initial_visible_mean;
+  j["final_visible_mean"] = s.final_visible_mean;
+  j["duration_mean_s"] = num_or_null(s.duration_mean_s);
+  j["duration_median_s"] = num_or_null(s.duration_median_s);
+  j["settled"] = s.settled;
+  j["zero_initial"] = s.zero_initial;
+  j["success_rate_visible_start"] = s.success_rate_visible_start;
+  j["success_rate_visible_start_ci95"] = {s.success_rate_visible_start_ci95.first,
+                                          s.success_rate_visible_start_ci95.second};
+  j["path_length_mean_m"] = s.path_length_mean;
+  j["final_distance_roi_mean_m"] = s.final_distance_roi_mean;
+  j["stayed_in_roi_rate"] = s.stayed_in_roi_rate;
+  j["scenes_with_clamping"] = s.scenes_with_clamping;
+  j["v_c2_evaluations_mean"] = s.v_c2_evaluations_mean;
+  j["steps_mean"] = s.steps_mean;
+}
+
+const std::vector<std::string>& summary_keys() {
+  static const std::vector<std::string> keys = [] {
+    nlohmann::json j;
+    put_summary(j, Summary{});
+    std::vector<std::string> k;
+    for (const auto& item : j.items()) k.push_back(item.key());
+    return k;
+  }();
+  return keys;
+}
+
+}  // namespace unveil::app

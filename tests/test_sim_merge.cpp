@@ -1,0 +1,106 @@
+// `unveil merge`: the summary of a whole `unveil sim` run rebuilt from its shards' --out
+// directories must be the whole run's own summary, key for key and value for value (all but the
+// wall time and the thread count), and shards that are not one run, overlap or leave a gap are
+// refused with one line on stderr.
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <string>
+
+#include "support.hpp"
+
+namespace {
+
+const char* kRun = "sim --scenes 37 --seed 5 --controller paper --no-figures";
+
+/// Runs the 4 shards of kRun into DIR/s1..s4, under GNU parallel when it is installed, else as 4
+/// background processes; returns the shell's exit code (non-zero if any shard failed).
+int run_shards(const std::string& dir) {
+  const std::string one = "\"$UNVEIL\" " + std::string(kRun) + " --jobs 1 --shard {}/4 --out \"" + dir + "/s{}\" > /dev/null";
+  const std::string loop_one = "\"$UNVEIL\" " + std::string(kRun) + " --jobs 1 --shard $i/4 --out '" + dir + "/s$i' > /dev/null";
+  const std::string cmd = "if command -v parallel > /dev/null 2>&1; then parallel --halt now,fail=1 -j 2 '" +
+                          one + "' ::: 1 2 3 4; else pids=; for i in 1 2 3 4; do " + loop_one +
+                          " & pids=\"$pids $!\"; done; rc=0; for p in $pids; do wait $p || rc=1; done; exit $rc; fi";
+  return test::run_shell(cmd).exit_code;
+}
+
+nlohmann::json without_timing(nlohmann::json j) {
+  j.erase("wall_time_s");
+  j.erase("jobs");
+  return j;
+}
+
+}  // namespace
+
+TEST_CASE("merge: four sim shards merge into the whole run's summary", "[sim][cli][merge]") {
+  const std::string d = test::temp_dir();
+  const auto whole = test::run_unveil(std::string(kRun) + " --jobs 2 --out '" + d + "/whole'");
+  REQUIRE(whole.exit_code == 0);
+  REQUIRE(run_shards(d) == 0);
+  // Given in any order.
+  const auto merged = test::run_unveil("merge '" + d + "/s3' '" + d + "/s1' '" + d + "/s4' '" + d + "/s2'");
+  INFO(merged.err);
+  REQUIRE(merged.exit_code == 0);
+  const nlohmann::json m = nlohmann::json::parse(merged.out);
+  const nlohmann::json w = nlohmann::json::parse(whole.out);
+  CHECK(without_timing(m) == without_timing(w));
+  CHECK(m["scenes"] == 37);
+  CHECK(m["shard"] == "1/1");
+  CHECK(m["jobs"] == 1);
+  // Not a trivially equal pair: the shards alone summarize differently from the whole.
+  const nlohmann::json s1 = nlohmann::json::parse(test::read_file(d + "/s1/summary.json"));
+  CHECK(s1["scenes"] != w["scenes"]);
+  CHECK(s1["initial_visible_mean"] != w["initial_visible_mean"]);
+
+  // A single shard, or the whole run alone, merges to itself.
+  const auto self = test::run_unveil("merge '" + d + "/whole'");
+  REQUIRE(self.exit_code == 0);
+  CHECK(without_timing(nlohmann::json::parse(self.out)) == without_timing(w));
+}
+
+TEST_CASE("merge: refuses gaps, overlaps and shards of other runs", "[sim][cli][merge]") {
+  const std::string d = test::temp_dir();
+  REQUIRE(run_shards(d) == 0);
+  const std::string s1 = "'" + d + "/s1'", s2 = "'" + d + "/s2'", s3 = "'" + d + "/s3'", s4 = "'" + d + "/s4'";
+
+  const auto gap = test::run_unveil("merge " + s1 + " " + s2 + " " + s4);
+  CHECK(gap.exit_code == 1);
+  CHECK(gap.err.find("in none of the shards") != std::string::npos);
+  const auto tail = test::run_unveil("merge " + s1 + " " + s2 + " " + s3);
+  CHECK(tail.exit_code == 1);
+  CHECK(tail.err.find("of 37 are in none of the shards") != std::string::npos);
+  const auto twice = test::run_unveil("merge " + s1 + " " + s2 + " " + s2 + " " + s3 + " " + s4);
+  CHECK(twice.exit_code == 1);
+  CHECK(twice.err.find("also in another shard") != std::string::npos);
+
+  // A whole run of the same scenes overlaps every shard.
+  REQUIRE(test::run_unveil(std::string(kRun) + " --out '" + d + "/whole'").exit_code == 0);
+  const auto overlap = test::run_unveil("merge " + s1 + " '" + d + "/whole'");
+  CHECK(overlap.exit_code == 1);
+  CHECK(overlap.err.find("also in another shard") != std::string::npos);
+
+  // Shard 2 of another seed, of another controller, of another parameter.
+  for (const std::string& other : {std::string("--seed 6"), std::string("--controller reach-only"),
+                                   std::string("--r-hat-min 0.02"), std::string("--dt 0.001")}) {
+    const std::string od = d + "/other";
+    std::filesystem::remove_all(od);
+    const std::string args = "sim --scenes 37 --seed 5 --controller paper --no-figures " + other + " --shard 2/4 --out '" + od + "'";
+    REQUIRE(test::run_unveil(args).exit_code == 0);
+    const auto mixed = test::run_unveil("merge " + s1 + " '" + od + "' " + s3 + " " + s4);
+    INFO(other);
+    CHECK(mixed.exit_code == 1);
+    CHECK(mixed.err.find("not the same run") != std::string::npos);
+    CHECK(std::count(mixed.err.begin(), mixed.err.end(), '\n') == 1);
+  }
+
+  // A shard that did not finish (no summary.json) and a scenes.csv cut short.
+  std::filesystem::remove(d + "/s4/summary.json");
+  const auto unfinished = test::run_unveil("merge " + s1 + " " + s2 + " " + s3 + " " + s4);
+  CHECK(unfinished.exit_code == 1);
+  CHECK(unfinished.err.find("summary.json") != std::string::npos);
+  const std::string csv = test::read_file(d + "/s3/scenes.csv");
+  test::write_text(d + "/s3/scenes.csv", csv.substr(0, csv.size() / 2));
+  const auto torn = test::run_unveil("merge " + s1 + " " + s2 + " " + s3);
+  CHECK(torn.exit_code == 1);
+  CHECK(torn.err.find("scenes.csv") != std::string::npos);
+}
