@@ -31,8 +31,10 @@ install_missing() {
 
 build() {
   install_missing
-  if [[ ! -f $BUILD_DIR/CMakeCache.txt ]]; then
-    cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  # Warnings are errors here (UNVEIL_WERROR): the test command builds warning-free. Configured when
+  # there is no cache yet or the cache was made without it.
+  if ! grep -qs '^UNVEIL_WERROR:BOOL=ON$' "$BUILD_DIR/CMakeCache.txt"; then
+    cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release -DUNVEIL_WERROR=ON >/dev/null
   fi
   cmake --build "$BUILD_DIR" -j "$JOBS"
 }

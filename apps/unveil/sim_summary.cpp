@@ -10,9 +10,14 @@
 namespace unveil::app {
 namespace {
 
+/// The shortest of %.15g, %.16g, %.17g that reads back to v (17 digits always do).
 std::string exact(double v) {
   if (std::isnan(v)) return "nan";
   char buf[40];
+  for (int digits = 15; digits < 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v) return buf;
+  }
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
 }

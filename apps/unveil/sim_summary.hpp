@@ -1,6 +1,6 @@
 // What `unveil sim` writes and prints, shared with `unveil merge`, which rebuilds the whole run's
-// summary from the shards' scenes.csv: the CSV rows (written with 17 significant digits, so that
-// they read back to the same doubles) and the summary keys of the JSON.
+// summary from the shards' scenes.csv: the CSV rows (written with as many significant digits as it
+// takes, up to 17, to read back to the same doubles) and the summary keys of the JSON.
 #pragma once
 #include <nlohmann/json.hpp>
 #include <string>
