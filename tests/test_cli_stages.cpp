@@ -58,7 +58,7 @@ unveil::Cloud small_cloud() {
   unveil::Cloud c;
   for (int k = 0; k < 50; ++k) {
     unveil::Point p;
-    p.x = 0.01f * k; p.y = 0.0f; p.z = 0.3f + 0.01f * k;
+    p.x = 0.01f * static_cast<float>(k); p.y = 0.0f; p.z = 0.3f + 0.01f * static_cast<float>(k);
     p.r = k % 2 ? 200 : 62; p.g = k % 2 ? 28 : 128; p.b = k % 2 ? 32 : 42; p.a = 255;
     p.label = 0;
     c.push_back(p);

@@ -28,7 +28,7 @@ Cloud sample_cloud(std::size_t n, std::uint32_t seed = 7) {
     p.g = static_cast<std::uint8_t>(rng() % 256);
     p.b = static_cast<std::uint8_t>(rng() % 256);
     p.a = 255;
-    p.label = rng() % 3;
+    p.label = static_cast<std::uint32_t>(rng() % 3);
     c.push_back(p);
   }
   return c;

@@ -204,7 +204,7 @@ TEST_CASE("stages: segment agrees with per-point cvtColor on many random colours
   std::mt19937 rng(3);
   Cloud c;
   for (int k = 0; k < 20000; ++k)
-    c.push_back(pt(0.01f * (k % 7), 0.0f, 0.2f, rng() % 256, rng() % 256, rng() % 256));
+    c.push_back(pt(0.01f * static_cast<float>(k % 7), 0.0f, 0.2f, rng() % 256, rng() % 256, rng() % 256));
   unveil::SegmentParams p;
   p.hsv = {0, 180, 0, 255, 0, 255};
   p.hsv.hue_lo = 150; p.hsv.hue_hi = 20; p.hsv.sat_lo = 60; p.hsv.val_lo = 40;
@@ -222,9 +222,9 @@ TEST_CASE("stages: segment agrees with per-point cvtColor on many random colours
 TEST_CASE("stages: a pipeline composes the stage functions", "[perception][stages]") {
   Cloud c = indexed(640, 30, 9);
   for (std::size_t k = 0; k < c.size(); ++k) {
-    c[k].x = 0.001f * (k % 640);
-    c[k].y = 0.001f * (k / 640);
-    c[k].z = 0.3f + 0.0005f * (k % 13);
+    c[k].x = 0.001f * static_cast<float>(k % 640);
+    c[k].y = 0.001f * static_cast<float>(k / 640);
+    c[k].z = 0.3f + 0.0005f * static_cast<float>(k % 13);
     if (k % 9 == 1) c[k].x = c[k].y = c[k].z = 0.0f;
     c[k].r = (k % 3) ? 200 : 60;
     c[k].g = (k % 3) ? 28 : 128;

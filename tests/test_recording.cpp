@@ -154,7 +154,7 @@ TEST_CASE("recording: a written run reads back exactly, frames included", "[reco
       prs[k].ms = 12.5;
       FrameRecord f;
       f.index = k;
-      f.t_capture = cyc * 0.002;
+      f.t_capture = static_cast<double>(cyc) * 0.002;
       f.t_arrival = f.t_capture + 0.0125;
       f.T_world_cam = Eigen::Isometry3d(any_quat(rng));
       f.frame = &clouds.back();
@@ -162,7 +162,7 @@ TEST_CASE("recording: a written run reads back exactly, frames included", "[reco
       w.on_frame(f);
       for (int c = 0; c < 34; ++c, ++cyc) {
         CycleRecord r;
-        r.t = cyc * 0.002;
+        r.t = static_cast<double>(cyc) * 0.002;
         r.capture = c == 0;
         r.q(0) = any(rng);
         r.T_world_cam = f.T_world_cam;

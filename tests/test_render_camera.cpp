@@ -205,9 +205,9 @@ TEST_CASE("render: depth noise sigma = c z^2, seeded") {
       ++n;
     }
     REQUIRE(n > 10000);
-    const double mean = sum / n;
+    const double mean = sum / static_cast<double>(n);
     CHECK(std::abs(mean) <= 4 * c / std::sqrt(static_cast<double>(n)) + unit);
-    return std::sqrt(sum2 / n - mean * mean);
+    return std::sqrt(sum2 / static_cast<double>(n) - mean * mean);
   };
   CHECK(spread(0.01, 0.0) == Approx(0.01).epsilon(0.10));
   CHECK(spread(0.005, 0.0) == Approx(0.005).epsilon(0.10));

@@ -11,14 +11,19 @@
 
 namespace {
 
-const char* kRun = "sim --scenes 37 --seed 5 --controller paper --no-figures";
+/// The sim run of these tests; `other` replaces one of its options.
+std::string sim_args(const std::string& seed = "--seed 5", const std::string& controller = "--controller paper",
+                     const std::string& extra = "") {
+  return "sim --scenes 37 " + seed + " " + controller + " --no-figures " + extra;
+}
+const std::string kRun = sim_args();
 
 /// Runs the 4 shards of kRun into DIR/s1..s4, under GNU parallel when it is installed, else as 4
 /// background processes; returns the shell's exit code (non-zero if any shard failed).
 int run_shards(const std::string& dir) {
-  const std::string one = "\"$UNVEIL\" " + std::string(kRun) + " --jobs 1 --shard {}/4 --out \"" + dir + "/s{}\" > /dev/null";
-  const std::string loop_one = "\"$UNVEIL\" " + std::string(kRun) + " --jobs 1 --shard $i/4 --out '" + dir + "/s$i' > /dev/null";
-  const std::string cmd = "if command -v parallel > /dev/null 2>&1; then parallel --halt now,fail=1 -j 2 '" +
+  const std::string one = "\"$UNVEIL\" " + kRun + " --jobs 1 --shard {}/4 --out \"" + dir + "/s{}\" > /dev/null";
+  const std::string loop_one = "\"$UNVEIL\" " + kRun + " --jobs 1 --shard $i/4 --out \"" + dir + "/s$i\" > /dev/null";
+  const std::string cmd = "if command -v parallel > /dev/null 2>&1; then parallel --will-cite --halt now,fail=1 -j 2 '" +
                           one + "' ::: 1 2 3 4; else pids=; for i in 1 2 3 4; do " + loop_one +
                           " & pids=\"$pids $!\"; done; rc=0; for p in $pids; do wait $p || rc=1; done; exit $rc; fi";
   return test::run_shell(cmd).exit_code;
@@ -34,7 +39,7 @@ nlohmann::json without_timing(nlohmann::json j) {
 
 TEST_CASE("merge: four sim shards merge into the whole run's summary", "[sim][cli][merge]") {
   const std::string d = test::temp_dir();
-  const auto whole = test::run_unveil(std::string(kRun) + " --jobs 2 --out '" + d + "/whole'");
+  const auto whole = test::run_unveil(kRun + " --jobs 2 --out '" + d + "/whole'");
   REQUIRE(whole.exit_code == 0);
   REQUIRE(run_shards(d) == 0);
   // Given in any order.
@@ -74,20 +79,20 @@ TEST_CASE("merge: refuses gaps, overlaps and shards of other runs", "[sim][cli][
   CHECK(twice.err.find("also in another shard") != std::string::npos);
 
   // A whole run of the same scenes overlaps every shard.
-  REQUIRE(test::run_unveil(std::string(kRun) + " --out '" + d + "/whole'").exit_code == 0);
+  REQUIRE(test::run_unveil(kRun + " --out '" + d + "/whole'").exit_code == 0);
   const auto overlap = test::run_unveil("merge " + s1 + " '" + d + "/whole'");
   CHECK(overlap.exit_code == 1);
   CHECK(overlap.err.find("also in another shard") != std::string::npos);
 
   // Shard 2 of another seed, of another controller, of another parameter.
-  for (const std::string& other : {std::string("--seed 6"), std::string("--controller reach-only"),
-                                   std::string("--r-hat-min 0.02"), std::string("--dt 0.001")}) {
+  for (const std::string& other : {sim_args("--seed 6"), sim_args("--seed 5", "--controller reach-only"),
+                                   sim_args("--seed 5", "--controller paper", "--r-hat-min 0.02"),
+                                   sim_args("--seed 5", "--controller paper", "--dt 0.001")}) {
     const std::string od = d + "/other";
     std::filesystem::remove_all(od);
-    const std::string args = "sim --scenes 37 --seed 5 --controller paper --no-figures " + other + " --shard 2/4 --out '" + od + "'";
-    REQUIRE(test::run_unveil(args).exit_code == 0);
-    const auto mixed = test::run_unveil("merge " + s1 + " '" + od + "' " + s3 + " " + s4);
     INFO(other);
+    REQUIRE(test::run_unveil(other + " --shard 2/4 --out '" + od + "'").exit_code == 0);
+    const auto mixed = test::run_unveil("merge " + s1 + " '" + od + "' " + s3 + " " + s4);
     CHECK(mixed.exit_code == 1);
     CHECK(mixed.err.find("not the same run") != std::string::npos);
     CHECK(std::count(mixed.err.begin(), mixed.err.end(), '\n') == 1);
