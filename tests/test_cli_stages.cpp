@@ -1,5 +1,5 @@
 // The stage subcommands (undersample, voxel, crop, segment) and velocity --prune from the shell:
-// files and pipes, the pipeline of issue 4 against the same stages in code, and bad input.
+// files and pipes, the shell pipeline against the same stages in code, and bad input.
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -58,7 +58,7 @@ unveil::Cloud small_cloud() {
   unveil::Cloud c;
   for (int k = 0; k < 50; ++k) {
     unveil::Point p;
-    p.x = 0.01f * k; p.y = 0.0f; p.z = 0.3f + 0.01f * k;
+    p.x = 0.01f * static_cast<float>(k); p.y = 0.0f; p.z = 0.3f + 0.01f * static_cast<float>(k);
     p.r = k % 2 ? 200 : 62; p.g = k % 2 ? 28 : 128; p.b = k % 2 ? 32 : 42; p.a = 255;
     p.label = 0;
     c.push_back(p);
@@ -205,7 +205,7 @@ TEST_CASE("cli stages: an existing output file is replaced whole or not at all",
   CHECK(files_in(d) == 3);
 }
 
-TEST_CASE("cli bench: --json has the keys of issue 4", "[cli][stage][bench]") {
+TEST_CASE("cli bench: --json has every documented key", "[cli][stage][bench]") {
   const test::RunResult r = test::run_unveil("bench --json --reps 1 --brute-reps 1 --brute-reps-full 0 --no-scaling");
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
