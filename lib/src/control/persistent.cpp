@@ -21,6 +21,8 @@ std::string PersistentParams::validate() const {
   if (!(std::isfinite(dead_zone) && dead_zone >= 0.0 && dead_zone < 1.0)) return invalid_field("dead_zone", dead_zone, "in [0, 1)");
   if (!pos(standoff_depth)) return invalid_field("standoff_depth", standoff_depth, "finite and positive");
   if (!pos(standoff_gain)) return invalid_field("standoff_gain", standoff_gain, "finite and positive");
+  if (!(std::isfinite(upright_gain) && upright_gain >= 0.0)) return invalid_field("upright_gain", upright_gain, "finite and >= 0");
+  if (!(std::isfinite(limit_avoid_gain) && limit_avoid_gain >= 0.0)) return invalid_field("limit_avoid_gain", limit_avoid_gain, "finite and >= 0");
   if (!pos(clearance)) return invalid_field("clearance", clearance, "finite and positive");
   if (!(std::isfinite(clearance_zone) && clearance_zone > clearance))
     return invalid_field("clearance_zone", clearance_zone, "finite and greater than clearance");
@@ -53,6 +55,7 @@ OoiMemory::Key OoiMemory::key_of(const Eigen::Vector3d& p) const {
 void OoiMemory::update(const Points& ooi_cam, const Eigen::Isometry3d& T_world_cam, const DepthView* depth, long frame) {
   // Fuse this frame's OOI points.
   std::map<Key, bool> seen;
+  seen_last_.clear();
   for (const Eigen::Vector3d& p : ooi_cam) {
     if (!is_valid_point(p)) continue;
     const Eigen::Vector3d w = T_world_cam * p;
@@ -64,7 +67,7 @@ void OoiMemory::update(const Points& ooi_cam, const Eigen::Isometry3d& T_world_c
     v.contradictions = 0;
     seen[k] = true;
   }
-  seen_last_ = seen.size();
+  for (const auto& kv : seen) seen_last_.push_back(kv.first);
   // Free-space test: a remembered voxel that this frame sees through is contradicted.
   if (depth && depth->width > 0 && depth->height > 0 &&
       depth->z.size() == static_cast<std::size_t>(depth->width) * static_cast<std::size_t>(depth->height)) {
@@ -224,6 +227,14 @@ Eigen::Vector3d clearance_velocity(const Points& obstacles, double samples_per_s
   return params.clearance_speed * push;
 }
 
+double upright_roll_error(const Eigen::Matrix3d& R_base_cam) {
+  const Eigen::Vector3d down_cam = R_base_cam.transpose() * Eigen::Vector3d(0, 0, -1);  // base -z, camera frame
+  const double x = down_cam.x(), y = down_cam.y();
+  if (!(x * x + y * y > 1e-12)) return 0.0;
+  // angle from +y to (x, y) about +z: positive when (x, y) is turned from y towards -x
+  return std::atan2(-x, y);
+}
+
 Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_cam_roi) {
   const double n = p_cam_roi.norm();
   if (!(n > 0.0)) return v;
@@ -234,13 +245,30 @@ Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_ca
 // ------------------------------------------------------------------------------------------------
 // 4. Patience
 
-void PatienceState::observe(double t, std::size_t n, const Eigen::Vector3d& p_world_cam) {
+void PatienceState::observe(double t, std::size_t n, std::vector<std::tuple<long, long, long>> seen,
+                            const Eigen::Vector3d& p_world_cam, bool on_boundary) {
   if (n == 0) return;
   if (t_detect < 0.0) t_detect = t;
-  if (static_cast<long>(n) > best_count) {
-    best_count = static_cast<long>(n);
-    p_world_best = p_world_cam;
+  if (on_boundary && !chosen) views.push_back(View{p_world_cam, std::move(seen), n});
+}
+
+void PatienceState::choose(const OoiMemory* memory) {
+  if (chosen) return;
+  chosen = true;
+  double best = -1.0;
+  for (const View& v : views) {
+    double score = static_cast<double>(v.n);
+    if (memory) {
+      std::size_t still = 0;  // voxels of this view the memory still holds
+      for (const auto& k : v.seen) still += memory->contains(k) ? 1 : 0;
+      score = memory->size() ? static_cast<double>(still) / static_cast<double>(memory->size()) : 0.0;
+    }
+    if (score > best) {  // the first of equal views
+      best = score;
+      p_world_best = v.p_world_cam;
+    }
   }
+  if (best < 0.0) chosen = false;  // no view on the boundary yet: choose later
 }
 
 bool PatienceState::holding(double t, const PersistentParams& params) const {
@@ -374,8 +402,9 @@ ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen:
       if (std::isfinite(map.nearest(eye, params.clearance))) continue;  // too near a leaf
       ++plan.candidates;
       const double score = visible_share(targets, map, eye, p_world_roi, range, params);
-      // Prefer the nearer of two equal views (a metre of travel costs a tenth of the voxels).
-      const double value = score - 0.1 * (eye - p_world_cam).norm();
+      // Prefer the nearer of two views (10 cm of travel cost 5 % of the voxels): far views are
+      // scored against obstacles seen from here only, and are the likelier to disappoint.
+      const double value = score - 0.5 * (eye - p_world_cam).norm();
       if (value > best) {
         best = value;
         plan.valid = true;
@@ -406,10 +435,17 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
   const Eigen::Vector3d p_world_cam = T_world_cam.translation();
   if (!ooi_cam.empty() && !(state.approach_dir_world.norm() > 0.0))
     state.approach_dir_world = (p_world_cam - p_world_roi).normalized();
-  state.patience.observe(t, ooi_cam.size(), p_world_cam);
   const Eigen::Vector3d p_cam_roi = T_world_cam.inverse() * p_world_roi;
+  const double dist = p_cam_roi.norm();
+  const bool on_boundary = dist <= roi_radius + 0.005 && dist >= roi_radius - (params.standoff ? params.standoff_depth : 0.1) - 0.01;
+  state.patience.observe(t, ooi_cam.size(), params.memory ? state.memory.seen_keys() : std::vector<std::tuple<long, long, long>>{},
+                         p_world_cam, on_boundary);
   out.field = occlusion_field(pts, obstacles_cam, d_c, samples_per_sr, params);
   out.holding = state.patience.holding(t, params);
+  if (out.holding) {
+    state.patience.choose(params.memory ? &state.memory : nullptr);
+    out.holding = state.patience.chosen;
+  }
 
   // 5. The search: re-planned every third frame from the remembered OOI and the obstacle map.
   if (params.search) {
@@ -437,6 +473,7 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
   if (out.holding) {
     // Back to the best view, tangentially; eq. (3) and the stand-off keep the distance and aim.
     v = params.hold_gain * (R_cam_world * (state.patience.p_world_best - p_world_cam));
+    if (v.norm() > params.search_speed) v *= params.search_speed / v.norm();
   } else if (params.search && state.plan.valid && to_target > 0.01 &&
              state.plan.score_target > state.plan.score_current + params.search_margin) {
     out.searching = true;

@@ -73,7 +73,7 @@ void apply_persistent(const YAML::Node& map, const std::string& name, Persistent
   const Num nums[] = {{"memory_voxel", &p.memory_voxel}, {"memory_see_through", &p.memory_see_through},
                       {"kernel", &p.kernel}, {"neighbour", &p.neighbour}, {"v_max", &p.v_max},
                       {"dead_zone", &p.dead_zone}, {"standoff_depth", &p.standoff_depth},
-                      {"standoff_gain", &p.standoff_gain}, {"clearance", &p.clearance},
+                      {"standoff_gain", &p.standoff_gain}, {"upright_gain", &p.upright_gain}, {"limit_avoid_gain", &p.limit_avoid_gain}, {"clearance", &p.clearance},
                       {"clearance_zone", &p.clearance_zone}, {"clearance_speed", &p.clearance_speed},
                       {"budget_s", &p.budget_s}, {"hold_gain", &p.hold_gain}, {"search_voxel", &p.search_voxel},
                       {"search_radius", &p.search_radius}, {"search_max_angle", &p.search_max_angle},

@@ -28,6 +28,14 @@ std::string TwoRateLoopParams::validate() const {
     os << "standoff_depth = " << standoff_depth << ": must be in [0, roi_radius)";
     return os.str();
   }
+  if (!std::isfinite(limit_avoid_gain) || limit_avoid_gain < 0.0) {
+    os << "limit_avoid_gain = " << limit_avoid_gain << ": must be finite and >= 0";
+    return os.str();
+  }
+  if (!std::isfinite(upright_gain) || upright_gain < 0.0) {
+    os << "upright_gain = " << upright_gain << ": must be finite and >= 0";
+    return os.str();
+  }
   if (!std::isfinite(standoff_gain) || standoff_gain <= 0.0) {
     os << "standoff_gain = " << standoff_gain << ": must be finite and positive";
     return os.str();
@@ -67,6 +75,22 @@ bool TwoRateLoop::submit_v_c2(const Twist& v_c2, double capture_time, double arr
   return true;
 }
 
+double TwoRateLoop::limit_avoid_roll() const {
+  // dq/dw_z: the joint motion of a unit roll about the optical axis, J x = e_6 (damped least squares).
+  const Jacobian6 J = stepper_.model().jacobian_cam(q_);
+  Twist e6 = Twist::Zero();
+  e6(5) = 1.0;
+  const JointVector x = J.transpose() * (J * J.transpose() + 1e-4 * Jacobian6::Identity()).ldlt().solve(e6);
+  const StepperParams& sp = params_.stepper;
+  double g = 0.0;  // dH/dw_z
+  for (int i = 0; i < 6; ++i) {
+    const double mid = 0.5 * (sp.q_max(i) + sp.q_min(i)), half = 0.5 * (sp.q_max(i) - sp.q_min(i));
+    g += 2.0 * (q_(i) - mid) / (half * half) * x(i);
+  }
+  const double w = -params_.limit_avoid_gain * g;
+  return std::max(-1.0, std::min(1.0, w));
+}
+
 LoopStep TwoRateLoop::step(double t) {
   LoopStep out;
   out.t = t;
@@ -90,6 +114,9 @@ LoopStep TwoRateLoop::step(double t) {
   out.v_c1 = roi_velocity(out.p_cam_roi, params_.control);
   if (params_.standoff_depth > 0.0)  // the stand-off addition beside eq. (3); off for the paper's law
     out.v_c1 += standoff_velocity(out.p_cam_roi, params_.control.roi_radius, params_.standoff_depth, params_.standoff_gain);
+  if (params_.upright_gain > 0.0)  // the upright roll addition beside eq. (3); off for the paper's law
+    out.v_c1(5) += params_.upright_gain * upright_roll_error(out.T_base_cam.linear());
+  if (params_.limit_avoid_gain > 0.0) out.v_c1(5) += limit_avoid_roll();
 
   const bool stale = stepper_.v_c2_is_stale(out.v_c2_age);
   out.v_c2 = stale ? Twist::Zero() : hold_.value();

@@ -335,6 +335,10 @@ VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, 
     lp.standoff_depth = pers.standoff_depth;
     lp.standoff_gain = pers.standoff_gain;
   }
+  if (persistent) {
+    lp.upright_gain = pers.upright_gain;
+    lp.limit_avoid_gain = pers.limit_avoid_gain;
+  }
   PersistentState pstate(pers);
   // Samples per steradian of the undersampled frame: every `every`-th column of the full frame.
   const double samples_per_sr = config.render.intrinsics.fx * config.render.intrinsics.fy / config.every;

@@ -58,6 +58,8 @@ struct PersistentParams {
   bool standoff = true;
   double standoff_depth = 0.06;    ///< the camera settles between r - standoff_depth and r [m]
   double standoff_gain = 2.0;      ///< [1/s] of the outward push
+  double upright_gain = 0.0;       ///< [1/s] of the roll that keeps the image upright (0: off)
+  double limit_avoid_gain = 1.0;   ///< gain of the roll that keeps the joints from their limits (0: off)
   double clearance = 0.06;         ///< no obstacle point nearer than this [m]
   double clearance_zone = 0.12;    ///< obstacle points nearer than this push the camera away [m]
   double clearance_speed = 0.15;   ///< push at the clearance distance [m/s]
@@ -103,7 +105,10 @@ class OoiMemory {
   /// The voxel centroids in the frame of the camera at T_world_cam.
   Points points_in(const Eigen::Isometry3d& T_world_cam) const;
   /// Voxels that an OOI point of the last update fell in.
-  std::size_t seen_last() const { return seen_last_; }
+  std::size_t seen_last() const { return seen_last_.size(); }
+  /// The voxels an OOI point of the last update fell in, as keys (see contains()).
+  const std::vector<std::tuple<long, long, long>>& seen_keys() const { return seen_last_; }
+  bool contains(const std::tuple<long, long, long>& key) const { return voxels_.count(key) > 0; }
   std::size_t size() const { return voxels_.size(); }
   void clear() { voxels_.clear(); }
 
@@ -118,7 +123,7 @@ class OoiMemory {
   Key key_of(const Eigen::Vector3d& p_world) const;
   PersistentParams params_;
   std::map<Key, Voxel> voxels_;
-  std::size_t seen_last_ = 0;
+  std::vector<Key> seen_last_;
 };
 
 /// The normalised occlusion field of addition 2. For OOI point p_i (unit ray d = p_i / |p_i|) and
@@ -153,19 +158,36 @@ Twist standoff_velocity(const Eigen::Vector3d& p_cam_roi, double roi_radius, dou
 Eigen::Vector3d clearance_velocity(const Points& obstacles, double samples_per_sr, const PersistentParams& params,
                                    double* nearest = nullptr);
 
+/// The roll error of a camera with orientation R_base_cam: the signed angle about the optical
+/// axis z from the camera's y axis (image down) to the projection of base -z on the image plane
+/// (0 when the optical axis is vertical and the projection vanishes).
+double upright_roll_error(const Eigen::Matrix3d& R_base_cam);
+
 /// The removal from v of its component along p_r (ROI centre, camera frame): motion tangential
 /// to the ROI sphere.
 Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_cam_roi);
 
 /// Addition 4: the best view so far and the budget.
+/// The best view is the frame, taken on the ROI boundary, that saw the largest share of the voxels
+/// the memory holds when the hold begins (or, without the memory, the most OOI points).
 struct PatienceState {
   double t_detect = -1.0;             ///< capture time of the first frame with an OOI point
-  long best_count = -1;               ///< most OOI points in one frame so far
-  Eigen::Vector3d p_world_best = Eigen::Vector3d::Zero();  ///< camera position of that frame
-  /// Records a frame (OOI count n at camera position p_world_cam, time t).
-  void observe(double t, std::size_t n, const Eigen::Vector3d& p_world_cam);
+  bool chosen = false;                ///< the best view has been chosen (the hold has begun)
+  Eigen::Vector3d p_world_best = Eigen::Vector3d::Zero();  ///< camera position of the best view
+  struct View {
+    Eigen::Vector3d p_world_cam;
+    std::vector<std::tuple<long, long, long>> seen;  ///< memory voxels it saw
+    std::size_t n = 0;                                ///< OOI points it saw
+  };
+  std::vector<View> views;            ///< the frames on the ROI boundary since the detection
+  /// Records a frame: n OOI points (the memory voxels `seen`) from p_world_cam at time t;
+  /// `on_boundary` frames are candidates for the best view.
+  void observe(double t, std::size_t n, std::vector<std::tuple<long, long, long>> seen, const Eigen::Vector3d& p_world_cam,
+               bool on_boundary);
   /// True once the budget after the first detection has run out.
   bool holding(double t, const PersistentParams& params) const;
+  /// Chooses the best view against the memory as it is now (once; later calls keep it).
+  void choose(const OoiMemory* memory);
 };
 
 /// Obstacle points of the last search_frames frames, voxelised in the world frame (addition 5).

@@ -40,6 +40,16 @@ struct TwoRateLoopParams {
   /// camera back out when it is deeper than r - standoff_depth in the ROI. 0: off (the paper).
   double standoff_depth = 0.0;
   double standoff_gain = 2.0;   ///< [1/s] of that push
+  /// Upright roll (not in the paper; control/persistent.hpp): eq. (3) sets only two rotations of
+  /// the camera (k is orthogonal to z), so the roll about the optical axis is free, and on a
+  /// 6-joint arm it drifts the wrist into its limits and singularity as the camera circles the
+  /// ROI. With a gain > 0, w_z = upright_gain * (the angle from the camera's y axis to base -z in
+  /// the image plane) keeps the image upright. 0: off (the paper).
+  double upright_gain = 0.0;
+  /// Joint-limit avoidance through the same free roll (not in the paper): w_z = -gain * dH/dw_z
+  /// with H = sum_i ((q_i - mid_i) / half_range_i)^2, dq/dw_z = J^-1 e_6 (damped), |w_z| <= 1 rad/s.
+  /// 0: off (the paper).
+  double limit_avoid_gain = 0.0;
 
   /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;
@@ -93,6 +103,7 @@ class TwoRateLoop {
   const Stepper& stepper() const { return stepper_; }
 
  private:
+  double limit_avoid_roll() const;
   struct Pending {
     Twist v_c2;
     double capture_time;
