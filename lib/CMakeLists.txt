@@ -33,10 +33,12 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/unveilConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/unveilConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/unveil)
 
-# The frustum kernel (prune.cpp) vectorises sqrt and log: -fno-math-errno lets GCC use the vector
+# The frustum kernels (prune*.cpp) vectorise sqrt and log: -fno-math-errno lets GCC use the vector
 # sqrt, and glibc's vector math library (libmvec, x86_64) supplies the vector log. Without libmvec
 # the same loops run with the scalar log.
-set_source_files_properties(src/perception/prune.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno")
+set_source_files_properties(src/perception/prune.cpp src/perception/prune_frustum.cpp
+  src/perception/prune_frustum_avx2.cpp src/perception/prune_frustum_avx512.cpp
+  PROPERTIES COMPILE_OPTIONS "-fno-math-errno")
 find_library(UNVEIL_LIBMVEC NAMES mvec)
 if(UNVEIL_LIBMVEC AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_link_libraries(unveil PRIVATE ${UNVEIL_LIBMVEC})

@@ -205,16 +205,66 @@ TEST_CASE("cli stages: an existing output file is replaced whole or not at all",
   CHECK(files_in(d) == 3);
 }
 
-TEST_CASE("cli bench: --json has the keys of issue 4", "[cli][stage][bench]") {
+TEST_CASE("cli bench: --json has its keys", "[cli][stage][bench]") {
   const test::RunResult r = test::run_unveil("bench --json --reps 1 --brute-reps 1 --brute-reps-full 0 --no-scaling");
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   const auto j = nlohmann::json::parse(r.out);
   for (const char* k : {"pipeline_ms_5x_1t", "pipeline_ms_5x_2t", "pipeline_ms_full_2t", "brute_ms_5x", "pruned_ms_5x",
-                        "brute_over_pruned_5x", "n_5x", "m_5x", "pairs_5x", "scaling"})
+                        "brute_over_pruned_5x", "brute_over_pruned_5x_1t", "n_5x", "m_5x", "pairs_5x", "scaling",
+                        "simd", "read_ms_5x_2t", "pipeline_over_read_5x_1t", "pipeline_over_read_5x_2t"})
     CHECK(j.contains(k));
   CHECK(j["n_5x"].get<int>() > 0);
   CHECK(j["pairs_5x"].get<int>() > 0);
+  CHECK(!j.contains("busy_worst_2t_over_1t"));  // only with --busy
+  // The 5x pipeline reads every 5th point and more: the read alone is its floor's measure.
+  CHECK(j["pipeline_over_read_5x_2t"].get<double>() ==
+        Approx(j["pipeline_ms_5x_2t"].get<double>() / j["read_ms_5x_2t"].get<double>()));
+  // The path taken is the one the CPU supports best.
+  CHECK(j["simd"].get<std::string>() == unveil::to_string(unveil::simd_path()));
+}
+
+TEST_CASE("cli bench: UNVEIL_SIMD forces the frustum kernel's path, refuses an unknown one", "[cli][stage][bench]") {
+  for (unveil::SimdPath s : unveil::all_simd_paths()) {
+    const std::string name = unveil::to_string(s);
+    INFO(name);
+    const test::RunResult r = test::run_shell("UNVEIL_SIMD=" + name +
+                                              " \"$UNVEIL\" bench --json --reps 1 --brute-reps 1 --brute-reps-full 0 --no-scaling");
+    if (!unveil::simd_supported(s)) {  // a path this CPU lacks: refused, one line
+      CHECK(r.exit_code != 0);
+      CHECK(r.err.find("UNVEIL_SIMD=" + name) != std::string::npos);
+      continue;
+    }
+    INFO(r.err);
+    REQUIRE(r.exit_code == 0);
+    CHECK(nlohmann::json::parse(r.out)["simd"].get<std::string>() == name);
+  }
+  const test::RunResult bad = test::run_shell("UNVEIL_SIMD=sse9 \"$UNVEIL\" bench --reps 1 --no-scaling");
+  CHECK(bad.exit_code != 0);
+  CHECK(bad.out.empty());
+  CHECK(bad.err.find("UNVEIL_SIMD='sse9' is not one of auto, avx512, avx2, baseline") != std::string::npos);
+  CHECK(std::count(bad.err.begin(), bad.err.end(), '\n') == 1);
+}
+
+TEST_CASE("cli bench: --busy times every row again beside a busy thread", "[cli][stage][bench]") {
+  const test::RunResult r =
+      test::run_unveil("bench --json --busy --reps 1 --brute-reps 1 --brute-reps-full 0 --no-scaling");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  double worst = 0.0;
+  for (const auto& row : j["stages"]) {
+    INFO(row["what"].get<std::string>());
+    CHECK(row["ms_1t_busy"].get<double>() > 0.0);
+    CHECK(row["ms_2t_busy"].get<double>() > 0.0);
+    worst = std::max(worst, row["ms_2t_busy"].get<double>() / row["ms_1t_busy"].get<double>());
+  }
+  CHECK(j["busy_worst_2t_over_1t"].get<double>() == Approx(worst));
+  // The text table shows the busy columns beside the idle ones.
+  const test::RunResult t = test::run_unveil("bench --busy --reps 1 --brute-reps 1 --brute-reps-full 0 --no-scaling");
+  REQUIRE(t.exit_code == 0);
+  CHECK(t.out.find("2t busy") != std::string::npos);
+  CHECK(t.out.find("frustum kernel: ") != std::string::npos);
 }
 
 TEST_CASE("cli bench: the growth rows cover 1/4 .. 4x points, the 1x row is the 5x frame's", "[cli][stage][bench]") {
@@ -257,5 +307,6 @@ TEST_CASE("cli bench: the growth rows cover 1/4 .. 4x points, the 1x row is the 
     CHECK(std::abs(dot_points) <= 1e-9 * scale_points);
     CHECK(std::abs(dot_pairs) <= 1e-9 * scale_pairs);
     CHECK(f["max_rel_residual"].get<double>() == Approx(worst).epsilon(1e-9));
+    CHECK(f["fits"].get<bool>() == (worst <= 0.10));  // within 10 %
   }
 }

@@ -1,5 +1,6 @@
 // Every pruning method against the brute-force oracle unveil_velocity_brute() (eq. (10)-(11) over
-// all n m pairs): the same n, m, pair count and clamp counts, v_c2 within 1e-12 relative.
+// all n m pairs): the same n, m, pair count and clamp counts, v_c2 within 1e-12 relative; the
+// frustum method on every instruction set this CPU runs (UNVEIL_SIMD).
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
@@ -32,12 +33,21 @@ void check_same(const unveil::UnveilResult& oracle, const unveil::UnveilResult& 
   if (bitwise) CHECK((r.v_c2.array() == oracle.v_c2.array()).all());
 }
 
-/// The frustum method with its portable pre-test instead of the AVX-512 one it picks on a CPU
-/// that has it (UNVEIL_FRUSTUM_PORTABLE, read at each call), so that both are checked here.
-unveil::UnveilResult frustum_portable(const Points& ooi, const Points& obs, const ControlParams& p, int threads) {
-  setenv("UNVEIL_FRUSTUM_PORTABLE", "1", 1);
+/// The instruction sets of the frustum kernel this CPU runs (baseline always; AVX2, AVX-512 when
+/// present), so that each is checked against the oracle here.
+std::vector<unveil::SimdPath> runnable_paths() {
+  std::vector<unveil::SimdPath> out;
+  for (unveil::SimdPath s : unveil::all_simd_paths())
+    if (unveil::simd_supported(s)) out.push_back(s);
+  return out;
+}
+
+/// The frustum method forced onto instruction set `s` (UNVEIL_SIMD, read at each call).
+unveil::UnveilResult frustum_on(unveil::SimdPath s, const Points& ooi, const Points& obs, const ControlParams& p,
+                                int threads) {
+  setenv("UNVEIL_SIMD", unveil::to_string(s).c_str(), 1);
   const unveil::UnveilResult r = unveil::unveil_velocity_pruned(ooi, obs, p, PruneMethod::frustum, threads);
-  unsetenv("UNVEIL_FRUSTUM_PORTABLE");
+  unsetenv("UNVEIL_SIMD");
   return r;
 }
 
@@ -50,10 +60,11 @@ void check_all(const Points& ooi, const Points& obs, const ControlParams& p, std
       check_same(oracle, unveil::unveil_velocity_pruned(ooi, obs, p, m, threads), m == PruneMethod::brute ||
                                                                                       m == PruneMethod::kdtree);
     }
-  for (int threads : {1, 2}) {
-    INFO("frustum, portable pre-test, " << threads << " threads");
-    check_same(oracle, frustum_portable(ooi, obs, p, threads), false);
-  }
+  for (unveil::SimdPath s : runnable_paths())
+    for (int threads : {1, 2}) {
+      INFO("frustum, " << unveil::to_string(s) << ", " << threads << " threads");
+      check_same(oracle, frustum_on(s, ooi, obs, p, threads), false);
+    }
 }
 
 }  // namespace
@@ -62,6 +73,31 @@ TEST_CASE("prune: method names", "[perception][prune]") {
   for (PruneMethod m : unveil::all_prune_methods()) CHECK(unveil::parse_prune_method(unveil::to_string(m)) == m);
   CHECK(unveil::kFastestPrune == PruneMethod::frustum);
   CHECK_THROWS_AS(unveil::parse_prune_method("octree"), unveil::Error);
+}
+
+TEST_CASE("prune: UNVEIL_SIMD picks the frustum kernel's instruction set", "[perception][prune]") {
+  CHECK(unveil::simd_supported(unveil::SimdPath::baseline));
+  unsetenv("UNVEIL_SIMD");
+  const unveil::SimdPath best = runnable_paths().back();  // auto: the widest this CPU runs
+  CHECK(unveil::simd_path() == best);
+  for (const char* text : {"auto", ""}) {
+    setenv("UNVEIL_SIMD", text, 1);
+    CHECK(unveil::simd_path() == best);
+  }
+  for (unveil::SimdPath s : unveil::all_simd_paths()) {
+    setenv("UNVEIL_SIMD", unveil::to_string(s).c_str(), 1);
+    if (unveil::simd_supported(s)) CHECK(unveil::simd_path() == s);
+    else CHECK_THROWS_AS(unveil::simd_path(), unveil::Error);  // a path the CPU lacks is refused
+  }
+  std::mt19937 rng(5);
+  const Points some = test::random_points(rng, 10, {-0.1, -0.1, 0.3}, {0.1, 0.1, 0.4});
+  for (const char* text : {"sse9", "AVX2", "avx2 "}) {
+    INFO("UNVEIL_SIMD=" << text);
+    setenv("UNVEIL_SIMD", text, 1);
+    CHECK_THROWS_WITH(unveil::simd_path(), Catch::Contains("not one of auto, avx512, avx2, baseline"));
+    CHECK_THROWS_AS(unveil::unveil_velocity_pruned(some, some, {}, PruneMethod::frustum), unveil::Error);
+  }
+  unsetenv("UNVEIL_SIMD");
 }
 
 TEST_CASE("prune: random clouds in front of the camera", "[perception][prune]") {
@@ -145,6 +181,10 @@ TEST_CASE("prune: a rendered vine frame, 5x undersampled and segmented", "[perce
     INFO("method " << unveil::to_string(m));
     check_same(oracle, unveil::unveil_velocity_pruned(pts.ooi, pts.obstacles, p, m, 2), m != PruneMethod::frustum);
   }
+  for (unveil::SimdPath s : runnable_paths()) {
+    INFO("frustum, " << unveil::to_string(s));
+    check_same(oracle, frustum_on(s, pts.ooi, pts.obstacles, p, 2), false);
+  }
   // The in-code per-frame pipeline gives the same twist.
   const unveil::ControlOutput out = unveil::frame_pipeline(f.full, f.p_r, 5, {}, p, unveil::kFastestPrune, 2);
   CHECK(out.pairs == oracle.pairs);
@@ -190,8 +230,10 @@ TEST_CASE("prune: obstacles at the ends of the segment decide like the oracle", 
       INFO("trial " << trial << ", method " << unveil::to_string(m));
       check(unveil::unveil_velocity_pruned(ooi, obs, p, m, 1));
     }
-    INFO("trial " << trial << ", frustum, portable pre-test");
-    check(frustum_portable(ooi, obs, p, 1));
+    for (unveil::SimdPath s : runnable_paths()) {
+      INFO("trial " << trial << ", frustum, " << unveil::to_string(s));
+      check(frustum_on(s, ooi, obs, p, 1));
+    }
   }
 }
 
@@ -218,9 +260,12 @@ TEST_CASE("prune: obstacles exactly on the ray between its ends stay finite and 
         CHECK(r.v_c2.allFinite());
         check_same(oracle, r, m != PruneMethod::frustum);
       }
-    const unveil::UnveilResult r = frustum_portable(ooi, obs, p, 2);
-    CHECK(r.v_c2.allFinite());
-    check_same(oracle, r, false);
+    for (unveil::SimdPath s : runnable_paths()) {
+      INFO("trial " << trial << ", frustum, " << unveil::to_string(s));
+      const unveil::UnveilResult r = frustum_on(s, ooi, obs, p, 2);
+      CHECK(r.v_c2.allFinite());
+      check_same(oracle, r, false);
+    }
   }
 }
 

@@ -288,3 +288,46 @@ TEST_CASE("stages: classify_frame equals split_by_label(segment(undersample)) po
   bad.hsv.sat_lo = 300;
   CHECK_THROWS_AS(unveil::classify_frame(frame, 5, bad), unveil::Error);
 }
+
+TEST_CASE("stages: classify_frame selects like cvtColor's HSV on every 24-bit colour", "[perception][stages][segment]") {
+  // classify_frame computes OpenCV's 8-bit HSV with its own integer arithmetic; segment() calls
+  // cvtColor. Over all 2^24 colours (16 frames of 2^20 points) and thresholds that wrap or not,
+  // with edges inside every channel's range, both must keep the same points with the same labels.
+  unveil::SegmentParams wrap;  // the defaults: hue 170..10 through red
+  unveil::SegmentParams plain;
+  plain.hsv.hue_lo = 35; plain.hsv.hue_hi = 85; plain.hsv.sat_lo = 1; plain.hsv.sat_hi = 254;
+  plain.hsv.val_lo = 1; plain.hsv.val_hi = 254;
+  unveil::SegmentParams narrow;
+  narrow.hsv.hue_lo = 0; narrow.hsv.hue_hi = 0; narrow.hsv.sat_lo = 128; narrow.hsv.sat_hi = 128;
+  narrow.hsv.val_lo = 0; narrow.hsv.val_hi = 255;
+  unveil::SegmentParams top;
+  top.hsv.hue_lo = 180; top.hsv.hue_hi = 180; top.hsv.sat_lo = 0; top.hsv.sat_hi = 255;
+  Cloud frame;
+  frame.width = 1u << 20;
+  frame.height = 1;
+  frame.points.resize(frame.width);
+  for (std::uint32_t block = 0; block < 16; ++block) {
+    for (std::uint32_t q = 0; q < frame.width; ++q) {
+      const std::uint32_t c = (block << 20) | q;  // r g b
+      frame.points[q] = pt(0.001f * static_cast<float>(q & 1023), 0.001f * static_cast<float>(q >> 10), 0.4f,
+                           static_cast<std::uint8_t>(c >> 16), static_cast<std::uint8_t>((c >> 8) & 255),
+                           static_cast<std::uint8_t>(c & 255));
+    }
+    for (const unveil::SegmentParams* sp : {&wrap, &plain, &narrow, &top}) {
+      const unveil::LabeledPoints staged = unveil::split_by_label(unveil::segment(frame, *sp));
+      const unveil::LabeledPoints fused = unveil::classify_frame(frame, 1, *sp);
+      INFO("block " << block << ", hue " << sp->hsv.hue_lo << ".." << sp->hsv.hue_hi);
+      CHECK(fused.ooi == staged.ooi);
+      CHECK(fused.obstacles == staged.obstacles);
+    }
+  }
+  // The selected counts are not trivial: the thresholds select something and reject something.
+  // (wrap selects red: (255, 0, 0) is H 0, S 255, V 255.)
+  Cloud red;
+  red.points = {pt(0.1f, 0.0f, 0.4f, 255, 0, 0), pt(0.2f, 0.0f, 0.4f, 0, 255, 0)};
+  red.width = 2;
+  red.height = 1;
+  const unveil::LabeledPoints r = unveil::classify_frame(red, 1, wrap);
+  CHECK(r.ooi.size() == 1);
+  CHECK(r.obstacles.size() == 1);
+}

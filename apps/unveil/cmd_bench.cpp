@@ -8,12 +8,14 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <functional>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "registry.hpp"
 #include "unveil/io/error.hpp"
@@ -32,6 +34,26 @@ struct Options {
   std::uint64_t seed = 1;
   double distance = 0.4;
   bool no_scaling = false;
+  bool busy = false;
+};
+
+/// A thread that spins (as a busy process would) until destroyed: the --busy rows run beside it.
+class BusyThread {
+ public:
+  BusyThread() : worker_([this] {
+    volatile std::uint64_t n = 0;
+    while (!stop_.load(std::memory_order_relaxed)) n = n + 1;
+  }) {}
+  ~BusyThread() {
+    stop_.store(true, std::memory_order_relaxed);
+    worker_.join();
+  }
+  BusyThread(const BusyThread&) = delete;
+  BusyThread& operator=(const BusyThread&) = delete;
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread worker_;
 };
 
 double thread_cpu_ms() {
@@ -107,6 +129,20 @@ std::vector<double> round_robin_ms(int reps, const std::vector<std::function<voi
   return out;
 }
 
+/// A plain read of every `every`-th point's xyz and colour, on omp_get_max_threads(): the least
+/// any front end that looks at those points must do (its memory floor).
+float read_every(const Cloud& cloud, std::size_t every) {
+  const Point* src = cloud.points.data();
+  const long count = static_cast<long>(cloud.size() / every);
+  float acc = 0.0f;
+#pragma omp parallel for reduction(+ : acc) schedule(static)
+  for (long q = 0; q < count; ++q) {
+    const Point& p = src[static_cast<std::size_t>(q) * every];
+    acc += p.x + p.y + p.z + static_cast<float>(p.r);
+  }
+  return acc;
+}
+
 /// One growth row: the 5x pipeline on a frame of `points` pixels (see run()).
 struct Growth {
   std::size_t points = 0, pairs = 0;
@@ -144,11 +180,18 @@ struct Row {
   std::string what;
   std::string points;
   double ms_1t = 0.0, ms_2t = 0.0, cpu_1t = 0.0;
+  double ms_1t_busy = 0.0, ms_2t_busy = 0.0;  ///< --busy: beside a busy thread
+  int reps = 0;
+  std::function<void()> f;  ///< the timed work, for the --busy pass
 };
+
+/// Whether the cost model fits the growth rows: the worst relative residual within this.
+constexpr double kFitTolerance = 0.10;
 
 int run(const Options& o) {
   if (o.reps < 1 || o.brute_reps < 1 || o.brute_reps_full < 0) throw Error("--reps and --brute-reps must be >= 1");
   if (!(o.distance >= 0.3 && o.distance <= 0.5)) throw Error("--distance must be in [0.3, 0.5] m");
+  const SimdPath simd = simd_path();  // a bad UNVEIL_SIMD fails here, before any work
   const ControlParams control;
   const SegmentParams seg;
   std::cerr << "unveil bench: rendering vine frames...\n";
@@ -167,6 +210,8 @@ int run(const Options& o) {
   nlohmann::json j;
   auto both = [&](const std::string& what, const std::string& points, int reps, auto&& f) {
     Row r{what, points};
+    r.reps = reps;
+    r.f = [f] { f(); };
     for (int t : {1, 2}) {
       omp_set_num_threads(t);
       if (t == 1) r.ms_1t = median_ms(reps, f, &r.cpu_1t);
@@ -186,12 +231,14 @@ int run(const Options& o) {
   const std::string nm5 = "n " + std::to_string(pts5.ooi.size()) + ", m " + std::to_string(pts5.obstacles.size());
   // Brute force and frustum, whose ratio is a target, timed in turn (interleaved_ms).
   Row brute5{"v_c2 brute (5x)", nm5}, fr5{"v_c2 frustum (5x)", nm5};
+  brute5.reps = o.brute_reps;
+  brute5.f = [&] { r5_brute = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::brute); };
+  fr5.reps = o.reps;
+  fr5.f = [&] { r5 = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::frustum); };
   for (int t : {1, 2}) {
     omp_set_num_threads(t);
     double cb = 0.0, cf = 0.0;
-    const auto [b, f] = interleaved_ms(
-        o.brute_reps, [&] { r5_brute = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::brute); },
-        o.reps, [&] { r5 = unveil_velocity_pruned(pts5.ooi, pts5.obstacles, control, PruneMethod::frustum); }, &cb, &cf);
+    const auto [b, f] = interleaved_ms(o.brute_reps, brute5.f, o.reps, fr5.f, &cb, &cf);
     (t == 1 ? brute5.ms_1t : brute5.ms_2t) = b;
     (t == 1 ? fr5.ms_1t : fr5.ms_2t) = f;
     if (t == 1) { brute5.cpu_1t = cb; fr5.cpu_1t = cf; }
@@ -206,6 +253,11 @@ int run(const Options& o) {
   if (r5.pairs != r5_brute.pairs) throw Error("frustum and brute force disagree on the pairs (5x)");
   const Row pipe5 = both("pipeline 5x: undersample, segment, prune, v_c2", nfull, o.reps, [&] {
     return frame_pipeline(full, p_r, 5, seg, control).pairs;
+  });
+  // The front end's memory floor: a plain read of the bytes it must read (every 5th point).
+  volatile float floor_sink = 0.0f;
+  const Row read5 = both("read every 5th point (memory floor)", nfull + " -> " + n5, o.reps, [&] {
+    floor_sink = floor_sink + read_every(full, 5);
   });
   const std::string nmf = "n " + std::to_string(pts_full.ooi.size()) + ", m " + std::to_string(pts_full.obstacles.size());
   both("segment (full)", std::to_string(labeled_full.size()), o.reps, [&] { return segment(full, seg).size(); });
@@ -222,6 +274,25 @@ int run(const Options& o) {
   const Row pipef = both("pipeline full: segment, prune, v_c2", nfull, o.reps, [&] {
     return frame_pipeline(full, p_r, 1, seg, control).pairs;
   });
+
+  // --busy: the rows again, on 1 and on 2 threads, beside a thread of this process that spins
+  // (as a busy process would) on one of the cores; it stops when these rows are done.
+  double worst_busy = 0.0, worst_busy_vs_idle = 0.0;  // max over rows: 2 threads busy / 1 thread busy (idle)
+  if (o.busy) {
+    std::cerr << "unveil bench: the rows again beside a busy thread...\n";
+    const BusyThread spinner;
+    for (Row& r : rows) {
+      if (!r.f || r.reps < 1) continue;
+      omp_set_num_threads(1);
+      r.ms_1t_busy = median_ms(r.reps, r.f);
+      omp_set_num_threads(2);
+      r.ms_2t_busy = median_ms(r.reps, r.f);
+      worst_busy = std::max(worst_busy, r.ms_2t_busy / r.ms_1t_busy);
+      worst_busy_vs_idle = std::max(worst_busy_vs_idle, r.ms_2t_busy / r.ms_1t);
+      std::cerr << "  " << r.what << " beside a busy thread: " << r.ms_1t_busy << " ms (1 thread), " << r.ms_2t_busy
+                << " ms (2 threads)\n";
+    }
+  }
 
   // Growth: the 5x pipeline on frames rendered at 1/4 .. 4 times the pixel count (the same field
   // of view, denser). The five frames are timed in rounds (round_robin_ms), so that their ratios to
@@ -272,17 +343,7 @@ int run(const Options& o) {
       v_c2[k] = [&] {
         out = unveil_velocity_pruned(pts.ooi, pts.obstacles, control, PruneMethod::frustum);
       };
-      read[k] = [&] {
-        const Point* src = bf.full.points.data();
-        const long count = static_cast<long>(bf.full.size() / 5);
-        float acc = 0.0f;
-#pragma omp parallel for reduction(+ : acc) schedule(static)
-        for (long q = 0; q < count; ++q) {
-          const Point& p = src[static_cast<std::size_t>(q) * 5];
-          acc += p.x + p.y + p.z + static_cast<float>(p.r);
-        }
-        read_sink = read_sink + acc;
-      };
+      read[k] = [&] { read_sink = read_sink + read_every(bf.full, 5); };
     }
     constexpr int kBlock = 10;  // warm: 10 runs of a frame in a row, then the next frame
     const std::vector<double> warm = round_robin_ms(o.reps, pipeline, kBlock);
@@ -310,12 +371,22 @@ int run(const Options& o) {
 
   j["frame"] = {{"seed", frame.seed}, {"width", full.width}, {"height", full.height},
                 {"stalk_distance_m", frame.stalk_distance_m}, {"visible_fraction", frame.visible_fraction}};
+  j["simd"] = to_string(simd);
   j["reps"] = o.reps;
   j["brute_reps"] = o.brute_reps;
   j["pipeline_ms_5x_1t"] = pipe5.ms_1t;
   j["pipeline_ms_5x_2t"] = pipe5.ms_2t;
   j["pipeline_ms_full_1t"] = pipef.ms_1t;
   j["pipeline_ms_full_2t"] = pipef.ms_2t;
+  j["read_ms_5x_1t"] = read5.ms_1t;
+  j["read_ms_5x_2t"] = read5.ms_2t;
+  j["pipeline_over_read_5x_1t"] = pipe5.ms_1t / read5.ms_1t;
+  j["pipeline_over_read_5x_2t"] = pipe5.ms_2t / read5.ms_2t;
+  j["brute_over_pruned_5x_1t"] = brute5.ms_1t / fr5.ms_1t;
+  if (o.busy) {
+    j["busy_worst_2t_over_1t"] = worst_busy;
+    j["busy_worst_2t_over_idle_1t"] = worst_busy_vs_idle;
+  }
   j["brute_ms_5x"] = brute5.ms_2t;
   j["pruned_ms_5x"] = fr5.ms_2t;
   j["brute_over_pruned_5x"] = brute5.ms_2t / fr5.ms_2t;
@@ -334,13 +405,19 @@ int run(const Options& o) {
   if (!growth.empty()) {
     auto fit_json = [](const GrowthFit& f) {
       return nlohmann::json{{"ns_per_point", f.ns_per_point}, {"ns_per_pair", f.ns_per_pair},
-                            {"max_rel_residual", f.max_rel_residual}};
+                            {"max_rel_residual", f.max_rel_residual}, {"fits", f.max_rel_residual <= kFitTolerance}};
     };
     j["growth_fit"] = {{"warm", fit_json(fit_warm)}, {"cold", fit_json(fit_cold)}};
   }
   nlohmann::json stages = nlohmann::json::array();
-  for (const Row& r : rows)
-    stages.push_back({{"what", r.what}, {"points", r.points}, {"ms_1t", r.ms_1t}, {"ms_2t", r.ms_2t}, {"cpu_ms_1t", r.cpu_1t}});
+  for (const Row& r : rows) {
+    nlohmann::json row{{"what", r.what}, {"points", r.points}, {"ms_1t", r.ms_1t}, {"ms_2t", r.ms_2t}, {"cpu_ms_1t", r.cpu_1t}};
+    if (o.busy) {
+      row["ms_1t_busy"] = r.ms_1t_busy;
+      row["ms_2t_busy"] = r.ms_2t_busy;
+    }
+    stages.push_back(row);
+  }
   j["pipeline_cpu_ms_5x_1t"] = pipe5.cpu_1t;
   j["pruned_cpu_ms_5x_1t"] = fr5.cpu_1t;
   j["brute_cpu_ms_5x_1t"] = brute5.cpu_1t;
@@ -353,16 +430,27 @@ int run(const Options& o) {
               "runs (brute force: %d on 5x, %d on full)\n",
               static_cast<unsigned long long>(frame.seed), full.width, full.height, frame.stalk_distance_m,
               100.0 * frame.visible_fraction, o.reps, o.brute_reps, o.brute_reps_full);
-  std::printf("| %-48s | %-26s | %10s | %10s | %12s |\n", "step", "points", "1 thread", "2 threads", "1 thread CPU");
-  std::printf("|%s|%s|%s|%s|%s|\n", std::string(50, '-').c_str(), std::string(28, '-').c_str(),
+  std::printf("frustum kernel: %s (UNVEIL_SIMD=auto|avx512|avx2|baseline picks it)\n", to_string(simd).c_str());
+  std::printf("| %-48s | %-26s | %10s | %10s | %12s |", "step", "points", "1 thread", "2 threads", "1 thread CPU");
+  if (o.busy) std::printf(" %10s | %10s | %9s |", "1t busy", "2t busy", "2t / 1t");
+  std::printf("\n|%s|%s|%s|%s|%s|", std::string(50, '-').c_str(), std::string(28, '-').c_str(),
               std::string(12, '-').c_str(), std::string(12, '-').c_str(), std::string(14, '-').c_str());
+  if (o.busy) std::printf("%s|%s|%s|", std::string(12, '-').c_str(), std::string(12, '-').c_str(), std::string(11, '-').c_str());
+  std::printf("\n");
   for (const Row& r : rows) {
     if (r.ms_1t == 0.0 && r.ms_2t == 0.0) continue;
-    std::printf("| %-48s | %-26s | %7.3f ms | %7.3f ms | %9.3f ms |\n", r.what.c_str(), r.points.c_str(), r.ms_1t,
+    std::printf("| %-48s | %-26s | %7.3f ms | %7.3f ms | %9.3f ms |", r.what.c_str(), r.points.c_str(), r.ms_1t,
                 r.ms_2t, r.cpu_1t);
+    if (o.busy) std::printf(" %7.3f ms | %7.3f ms | %8.2fx |", r.ms_1t_busy, r.ms_2t_busy, r.ms_2t_busy / r.ms_1t_busy);
+    std::printf("\n");
   }
+  if (o.busy)
+    std::printf("\nbeside a busy thread, the worst 2-thread row is %.2fx its 1-thread time beside it (%.2fx the idle "
+                "1-thread time)\n", worst_busy, worst_busy_vs_idle);
   std::printf("\npairs: 5x %zu (brute %zu), full %zu; brute / frustum on 5x: %.0fx (1 thread), %.0fx (2 threads)\n",
               r5.pairs, r5_brute.pairs, rfull.pairs, brute5.ms_1t / fr5.ms_1t, brute5.ms_2t / fr5.ms_2t);
+  std::printf("5x pipeline / read of every 5th point (memory floor), warm: %.2fx (1 thread), %.2fx (2 threads)\n",
+              pipe5.ms_1t / read5.ms_1t, pipe5.ms_2t / read5.ms_2t);
   if (!growth.empty()) {
     std::printf("\n5x pipeline on 2 threads, the five frames timed in rounds; warm: 10 runs of a frame in a row; cold: the "
                 "frame evicted from the caches before each run; v_c2 and the read of every 5th point warm\n");
@@ -381,12 +469,14 @@ int run(const Options& o) {
                   g.v_c2_ms / one.v_c2_ms, g.read_ms, g.read_ms / one.read_ms);
     }
     const Growth& four = growth.back();
+    auto fits = [](const GrowthFit& f) { return f.max_rel_residual <= kFitTolerance ? "fits" : "does not fit"; };
     std::printf("\ncost model t = a points + b pairs, least squares over the five frames (relative residuals):\n"
-                "  warm %.3f ns a point + %.3f ns a pair (worst residual %.1f %%)\n"
-                "  cold %.3f ns a point + %.3f ns a pair (worst residual %.1f %%)\n"
+                "  warm %.3f ns a point + %.3f ns a pair (worst residual %.1f %%: %s the five rows within %.0f %%)\n"
+                "  cold %.3f ns a point + %.3f ns a pair (worst residual %.1f %%: %s the five rows within %.0f %%)\n"
                 "from 1x to 4x the points grow %.2fx, the pairs %.2fx\n",
-                fit_warm.ns_per_point, fit_warm.ns_per_pair, 100.0 * fit_warm.max_rel_residual, fit_cold.ns_per_point,
-                fit_cold.ns_per_pair, 100.0 * fit_cold.max_rel_residual,
+                fit_warm.ns_per_point, fit_warm.ns_per_pair, 100.0 * fit_warm.max_rel_residual, fits(fit_warm),
+                100.0 * kFitTolerance, fit_cold.ns_per_point, fit_cold.ns_per_pair, 100.0 * fit_cold.max_rel_residual,
+                fits(fit_cold), 100.0 * kFitTolerance,
                 static_cast<double>(four.points) / static_cast<double>(one.points),
                 static_cast<double>(four.pairs) / static_cast<double>(one.pairs));
   }
@@ -405,6 +495,9 @@ const Registrar reg("bench",
                                      "repetitions of brute-force v_c2 on the full frame (0: skip; it takes seconds)");
                       sub.add_option("--seed", o->seed, "first vine scene seed tried (a partly occluded stalk is searched from it)");
                       sub.add_option("--distance", o->distance, "camera to stalk distance [m], 0.3-0.5");
+                      sub.add_flag("--busy", o->busy,
+                                   "time the rows again, on 1 and 2 threads, beside a busy thread of this process "
+                                   "(it stops when they are done)");
                       sub.add_flag("--no-scaling", o->no_scaling, "skip the growth measurement (1/4 .. 4x points; warm, cold, v_c2, memory read and the points + pairs cost model)");
                       return [o] { return run(*o); };
                     });

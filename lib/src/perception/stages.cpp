@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "parallel_internal.hpp"
 #include "unveil/io/error.hpp"
 
 namespace unveil {
@@ -242,10 +243,47 @@ Cloud segment(Cloud in, const SegmentParams& params, SegmentStats* stats) {
   return in;
 }
 
+namespace {
+
+/// OpenCV's 8-bit BGR -> HSV (cvtColor COLOR_BGR2HSV, H in [0, 180], 12-bit fixed-point divisions
+/// through the tables below), pixel by pixel with OpenCV's own integer arithmetic (imgproc's
+/// RGB2HSV_b), so that classify_frame() needs neither a colour buffer nor a cvtColor call per
+/// chunk. Equal to cvtColor on all 2^24 colours (the stages tests compare classify_frame with
+/// segment(), which calls cvtColor, over every colour).
+struct HsvDivTables {
+  static constexpr int kShift = 12;
+  int sdiv[256], hdiv[256];  ///< round(255 2^12 / v), round(180 2^12 / (6 diff)); 0 at 0
+  HsvDivTables() {
+    sdiv[0] = hdiv[0] = 0;
+    for (int i = 1; i < 256; ++i) {
+      sdiv[i] = cv::saturate_cast<int>((255 << kShift) / (1.0 * i));
+      hdiv[i] = cv::saturate_cast<int>((180 << kShift) / (6.0 * i));
+    }
+  }
+};
+
+/// th.selects() of the OpenCV HSV of (r, g, b), V and S tested first (cheapest).
+inline bool selects_rgb(const HsvDivTables& t, const HsvThresholds& th, int r, int g, int b) {
+  const int v = std::max(b, std::max(g, r));
+  if (v < th.val_lo || v > th.val_hi) return false;
+  const int diff = v - std::min(b, std::min(g, r));
+  constexpr int half = 1 << (HsvDivTables::kShift - 1);
+  const int s = (diff * t.sdiv[v] + half) >> HsvDivTables::kShift;
+  if (s < th.sat_lo || s > th.sat_hi) return false;
+  const int vr = v == r ? -1 : 0, vg = v == g ? -1 : 0;
+  int h = (vr & (g - b)) + (~vr & ((vg & (b - r + 2 * diff)) + (~vg & (r - g + 4 * diff))));
+  h = (h * t.hdiv[diff] + half) >> HsvDivTables::kShift;
+  h += h < 0 ? 180 : 0;
+  return th.selects(h, s, v);
+}
+
+}  // namespace
+
 LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams& params, SegmentStats* stats) {
   constexpr std::size_t kPrefetch = 16;  ///< points ahead
   require_every(every);
   require_valid(params);
+  static const HsvDivTables tables;
   const HsvThresholds th = params.hsv;
   const bool limited = std::isfinite(params.ooi_range_m);
   const double range_sq = params.ooi_range_m * params.ooi_range_m;  // squared distance
@@ -254,68 +292,60 @@ LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams&
   const Point* src = frame.points.data();
   const int max_threads = std::max(1, omp_get_max_threads());
   const int threads = count < 8192 ? 1 : max_threads;
-  std::vector<LabeledPoints> part(threads);
-  std::vector<std::size_t> n_far(threads, 0);
-  LabeledPoints out;
-  constexpr std::size_t kChunk = 4096;
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const std::size_t k_begin = count * static_cast<std::size_t>(t) / threads;
-    const std::size_t k_end = count * static_cast<std::size_t>(t + 1) / threads;
-    LabeledPoints& mine = part[t];
-    mine.obstacles.reserve(k_end - k_begin);
-    cv::Mat bgr(1, static_cast<int>(kChunk), CV_8UC3), hsv(1, static_cast<int>(kChunk), CV_8UC3);
-    std::uint32_t idx[kChunk];  // frame index of each valid point of the chunk
-    std::size_t far = 0;
-    for (std::size_t k0 = k_begin; k0 < k_end; k0 += kChunk) {
-      const std::size_t len = std::min(kChunk, k_end - k0);
-      std::uint8_t* px = bgr.ptr<std::uint8_t>();
-      std::size_t nv = 0;
-      for (std::size_t q = 0; q < len; ++q) {
-        const std::size_t at = (k0 + q) * step;
+  // Chunks of the sampled indices, shared by the threads as they come (parallel_internal.hpp:
+  // beside a busy process the caller does them alone instead of waiting for a late thread). Each
+  // writes its points into its own range [k0, k1) of a scratch array, the obstacles from k0 up and
+  // the OOI points from k1 down (together at most k1 - k0), and the chunks are then closed up in
+  // order into the outputs. The scratch is the calling thread's, kept from frame to frame (one
+  // point per sampled index: 4.4 MB for a 5x-undersampled 1280x720 frame), so that a frame's
+  // pass writes to memory already mapped.
+  constexpr std::size_t kChunk = 8192;
+  const std::size_t chunks = (count + kChunk - 1) / kChunk;
+  static thread_local Points scratch;
+  if (scratch.size() < count) scratch.resize(count);
+  struct Part {
+    std::size_t ooi = 0, obs = 0, far = 0;
+  };
+  std::vector<Part> part(chunks);
+  Eigen::Vector3d* base = scratch.data();
+  parallel_detail::parallel_chunks(static_cast<long>(chunks), 1, threads, [&](long c0, long c1) {
+    for (long c = c0; c < c1; ++c) {
+      const std::size_t k0 = static_cast<std::size_t>(c) * kChunk, k1 = std::min(count, k0 + kChunk);
+      Eigen::Vector3d* obs = base + k0;      // obs[0], obs[1], ...
+      Eigen::Vector3d* ooi = base + k1 - 1;  // ooi[0], ooi[-1], ...
+      Part& pc = part[static_cast<std::size_t>(c)];
+      for (std::size_t k = k0; k < k1; ++k) {
+        const std::size_t at = k * step;
         __builtin_prefetch(src + at + kPrefetch * step);  // a strided read: ask for the line early
         const Point& p = src[at];
         if (!is_valid(p)) continue;  // undersample drops it
-        px[3 * nv] = p.b;
-        px[3 * nv + 1] = p.g;
-        px[3 * nv + 2] = p.r;
-        idx[nv++] = static_cast<std::uint32_t>(at);
-      }
-      if (nv == 0) continue;
-      const cv::Mat in_view = bgr.colRange(0, static_cast<int>(nv));
-      cv::Mat out_view = hsv.colRange(0, static_cast<int>(nv));
-      cv::cvtColor(in_view, out_view, cv::COLOR_BGR2HSV);  // 8-bit: H in [0, 180), as segment()
-      const std::uint8_t* h = out_view.ptr<std::uint8_t>();
-      for (std::size_t q = 0; q < nv; ++q) {
-        const Point& p = src[idx[q]];
-        const bool sel = th.selects(h[3 * q], h[3 * q + 1], h[3 * q + 2]);
+        const bool sel = selects_rgb(tables, th, p.r, p.g, p.b);
         if (sel && limited) {
           const double r_sq = double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z;
-          if (r_sq > range_sq) { ++far; continue; }  // beyond the detection range: dropped
+          if (r_sq > range_sq) { ++pc.far; continue; }  // beyond the detection range: dropped
         }
-        (sel ? mine.ooi : mine.obstacles).emplace_back(p.x, p.y, p.z);
+        if (sel) *(ooi - static_cast<std::ptrdiff_t>(pc.ooi++)) = Eigen::Vector3d(p.x, p.y, p.z);
+        else obs[pc.obs++] = Eigen::Vector3d(p.x, p.y, p.z);
       }
     }
-    n_far[t] = far;
-    if (threads > 1) {  // the parts joined in thread order (= frame order), each thread copying its own
-#pragma omp barrier
-#pragma omp single
-      {
-        std::size_t n_ooi = 0, n_obs = 0;
-        for (const LabeledPoints& lp : part) { n_ooi += lp.ooi.size(); n_obs += lp.obstacles.size(); }
-        out.ooi.resize(n_ooi);
-        out.obstacles.resize(n_obs);
-      }  // implicit barrier
-      std::size_t at_ooi = 0, at_obs = 0;
-      for (int u = 0; u < t; ++u) { at_ooi += part[u].ooi.size(); at_obs += part[u].obstacles.size(); }
-      std::copy(mine.ooi.begin(), mine.ooi.end(), out.ooi.begin() + static_cast<std::ptrdiff_t>(at_ooi));
-      std::copy(mine.obstacles.begin(), mine.obstacles.end(), out.obstacles.begin() + static_cast<std::ptrdiff_t>(at_obs));
-    }
-  }
+  });
+  std::vector<std::size_t> at_ooi(chunks + 1, 0), at_obs(chunks + 1, 0);
   std::size_t far = 0;
-  for (std::size_t f : n_far) far += f;
-  if (threads == 1) out = std::move(part[0]);
+  for (std::size_t c = 0; c < chunks; ++c) {
+    at_ooi[c + 1] = at_ooi[c] + part[c].ooi;
+    at_obs[c + 1] = at_obs[c] + part[c].obs;
+    far += part[c].far;
+  }
+  LabeledPoints out;
+  out.ooi.resize(at_ooi[chunks]);
+  out.obstacles.resize(at_obs[chunks]);
+  parallel_detail::parallel_chunks(static_cast<long>(chunks), 1, threads, [&](long c0, long c1) {
+    for (long c = c0; c < c1; ++c) {
+      const std::size_t u = static_cast<std::size_t>(c), k0 = u * kChunk, k1 = std::min(count, k0 + kChunk);
+      std::copy(base + k0, base + k0 + part[u].obs, out.obstacles.begin() + static_cast<std::ptrdiff_t>(at_obs[u]));
+      std::reverse_copy(base + k1 - part[u].ooi, base + k1, out.ooi.begin() + static_cast<std::ptrdiff_t>(at_ooi[u]));
+    }
+  });
   if (stats) *stats = {out.ooi.size(), out.obstacles.size(), far};
   return out;
 }

@@ -20,10 +20,11 @@
 //            image plane whose cell is a quarter of the layer's window R / (d_z Z_k). A ray visits
 //            only the layers in front of p_i and, in each, the cells that meet the disc of that
 //            radius around its own image point. The candidates are evaluated in batches: a
-//            branch-free pre-test, then vector loops for sqrt, log and division (glibc's libmvec,
-//            AVX-512 / AVX2 / baseline clones picked at load time); decisions that rounding could
-//            flip are redone with pair_terms()' own arithmetic. Building is O(m), a query
-//            O(candidates).
+//            branch-free pre-test that compacts the candidate pairs into consecutive lanes, then
+//            vector loops for sqrt, log and division (glibc's libmvec); decisions that rounding
+//            could flip are redone with pair_terms()' own arithmetic. Building is O(m), a query
+//            O(candidates). The vector code exists for AVX-512, AVX2 and the baseline instruction
+//            set, picked at run time (SimdPath, simd_path()).
 #pragma once
 #include <string>
 #include <vector>
@@ -43,6 +44,21 @@ std::string to_string(PruneMethod m);
 /// "brute", "kdtree" or "frustum"; throws Error naming `what` and the text otherwise.
 PruneMethod parse_prune_method(const std::string& text, const std::string& what = "--prune");
 std::vector<PruneMethod> all_prune_methods();
+
+/// The instruction sets of the frustum kernel's vector code: baseline (x86-64's SSE2, or the
+/// target's own elsewhere; the pre-test keeps whole chunks of 8 lanes), avx2 (x86-64-v3: AVX2 +
+/// FMA, the candidates compacted through a shuffle table) and avx512 (x86-64-v4, compacted with
+/// vcompresspd). All three find the same pairs as the oracle; v_c2 agrees to rounding.
+enum class SimdPath { baseline, avx2, avx512 };
+std::string to_string(SimdPath p);
+/// The paths in increasing order of width.
+std::vector<SimdPath> all_simd_paths();
+/// Whether this build and this CPU can run `p` (baseline: always).
+bool simd_supported(SimdPath p);
+/// The path the frustum kernel takes, read at each call: the environment variable UNVEIL_SIMD =
+/// auto (or unset or empty: the widest the CPU supports), avx512, avx2 or baseline. Throws Error
+/// (one line) for another value or for a path the CPU or the build lacks.
+SimdPath simd_path();
 
 /// v_c2 of eq. (10)-(11) with the chosen pruning method, on `threads` OpenMP threads
 /// (0: omp_get_max_threads()). Same fields as unveil_velocity_brute(): n, m, pairs, clamp counts.
