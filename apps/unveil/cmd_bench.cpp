@@ -129,20 +129,6 @@ std::vector<double> round_robin_ms(int reps, const std::vector<std::function<voi
   return out;
 }
 
-/// A plain read of every `every`-th point's xyz and colour, on omp_get_max_threads(): the least
-/// any front end that looks at those points must do (its memory floor).
-float read_every(const Cloud& cloud, std::size_t every) {
-  const Point* src = cloud.points.data();
-  const long count = static_cast<long>(cloud.size() / every);
-  float acc = 0.0f;
-#pragma omp parallel for reduction(+ : acc) schedule(static)
-  for (long q = 0; q < count; ++q) {
-    const Point& p = src[static_cast<std::size_t>(q) * every];
-    acc += p.x + p.y + p.z + static_cast<float>(p.r);
-  }
-  return acc;
-}
-
 /// One growth row: the 5x pipeline on a frame of `points` pixels (see run()).
 struct Growth {
   std::size_t points = 0, pairs = 0;
@@ -182,7 +168,7 @@ struct Row {
   double ms_1t = 0.0, ms_2t = 0.0, cpu_1t = 0.0;
   double ms_1t_busy = 0.0, ms_2t_busy = 0.0;  ///< --busy: beside a busy thread
   int reps = 0;
-  std::function<void()> f;  ///< the timed work, for the --busy pass
+  std::function<void()> f = nullptr;  ///< the timed work, for the --busy pass
 };
 
 /// Whether the cost model fits the growth rows: the worst relative residual within this.
@@ -255,9 +241,9 @@ int run(const Options& o) {
     return frame_pipeline(full, p_r, 5, seg, control).pairs;
   });
   // The front end's memory floor: a plain read of the bytes it must read (every 5th point).
-  volatile float floor_sink = 0.0f;
+  volatile double floor_sink = 0.0;
   const Row read5 = both("read every 5th point (memory floor)", nfull + " -> " + n5, o.reps, [&] {
-    floor_sink = floor_sink + read_every(full, 5);
+    floor_sink = floor_sink + read_every_point(full, 5);
   });
   const std::string nmf = "n " + std::to_string(pts_full.ooi.size()) + ", m " + std::to_string(pts_full.obstacles.size());
   both("segment (full)", std::to_string(labeled_full.size()), o.reps, [&] { return segment(full, seg).size(); });
@@ -321,7 +307,7 @@ int run(const Options& o) {
     }
     const std::size_t nf = frames.size();
     std::vector<UnveilResult> v_c2_out(nf);  // the pipeline's v_c2 part: its n, m and pairs are the pipeline's
-    volatile float read_sink = 0.0f;
+    volatile double read_sink = 0.0;
     std::vector<std::function<void()>> pipeline(nf), flush(nf), v_c2(nf), read(nf);
     for (std::size_t k = 0; k < nf; ++k) {
       const BenchFrame& bf = frames[k];
@@ -343,7 +329,7 @@ int run(const Options& o) {
       v_c2[k] = [&] {
         out = unveil_velocity_pruned(pts.ooi, pts.obstacles, control, PruneMethod::frustum);
       };
-      read[k] = [&] { read_sink = read_sink + read_every(bf.full, 5); };
+      read[k] = [&] { read_sink = read_sink + read_every_point(bf.full, 5); };
     }
     constexpr int kBlock = 10;  // warm: 10 runs of a frame in a row, then the next frame
     const std::vector<double> warm = round_robin_ms(o.reps, pipeline, kBlock);

@@ -2,7 +2,11 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include "parallel_internal.hpp"
 
 #include "unveil/control/roi.hpp"
 #include "unveil/io/error.hpp"
@@ -46,6 +50,30 @@ BenchFrame render_occluded_frame(std::uint64_t first_seed, double distance_m, do
   }
   if (best.visible_fraction > 1.0) return render_bench_frame(first_seed, distance_m, scale);
   return best;
+}
+
+double read_every_point(const Cloud& cloud, int every) {
+  if (every < 1) throw Error("read_every_point: every must be >= 1");
+  const std::size_t step = static_cast<std::size_t>(every);
+  const long count = static_cast<long>(cloud.size() / step);
+  const Point* src = cloud.points.data();
+  constexpr long kChunk = 8192;  // as classify_frame
+  const long chunks = (count + kChunk - 1) / kChunk;
+  const int threads = count < 8192 ? 1 : std::max(1, omp_get_max_threads());
+  std::vector<float> part(static_cast<std::size_t>(chunks), 0.0f);
+  parallel_detail::parallel_chunks(chunks, 1, threads, [&](long c0, long c1) {
+    for (long c = c0; c < c1; ++c) {
+      float acc = 0.0f;
+      for (long q = c * kChunk; q < std::min(count, (c + 1) * kChunk); ++q) {
+        const Point& p = src[static_cast<std::size_t>(q) * step];
+        acc += p.x + p.y + p.z + static_cast<float>(p.r);
+      }
+      part[static_cast<std::size_t>(c)] = acc;
+    }
+  });
+  double sum = 0.0;
+  for (float a : part) sum += a;
+  return sum;
 }
 
 ControlOutput frame_pipeline(const Cloud& full, const Eigen::Vector3d& p_r, int every, const SegmentParams& seg,

@@ -30,30 +30,37 @@ void require_valid(const SegmentParams& params) {
   if (!err.empty()) throw Error("bad threshold: " + err);
 }
 
+/// Blocks per thread of the compacting stages: the blocks are shared as they come
+/// (parallel_internal.hpp), so that beside a busy process the caller takes the blocks of a thread
+/// that has not started instead of waiting for it; more blocks would move more points when the
+/// blocks are closed up.
+constexpr int kBlocksPerThread = 2;
+
 // Parallel order-preserving compaction. `produce(k, dst)` fills dst from candidate k in [0, count)
 // and returns whether to keep it. `out` must hold `count` points on entry; dst for candidate k is
-// out[b + c] with b the start of the thread's static block and c <= k - b, so produce may read the
-// input at an index >= its write index (in-place stages). The per-thread blocks are then closed up
-// in thread order, and `out` is resized to the number kept.
+// out[b + c] with b the start of k's block and c <= k - b, so produce may read the input at an
+// index >= its write index (in-place stages). The blocks are then closed up in order, and `out`
+// is resized to the number kept.
 template <typename F>
 void parallel_compact(std::size_t count, Cloud& out, F&& produce) {
   const int max_threads = std::max(1, omp_get_max_threads());
   // Small clouds are not worth waking a second thread.
   const int threads = count < 8192 ? 1 : max_threads;
-  std::vector<std::size_t> begin(threads + 1, 0), kept(threads, 0);
-  for (int t = 0; t <= threads; ++t) begin[t] = count * static_cast<std::size_t>(t) / threads;
+  const int blocks = threads == 1 ? 1 : kBlocksPerThread * threads;
+  std::vector<std::size_t> begin(blocks + 1, 0), kept(blocks, 0);
+  for (int t = 0; t <= blocks; ++t) begin[t] = count * static_cast<std::size_t>(t) / static_cast<std::size_t>(blocks);
   Point* base = out.points.data();
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    std::size_t c = 0;
-    Point* dst = base + begin[t];
-    for (std::size_t k = begin[t]; k < begin[t + 1]; ++k)
-      if (produce(k, dst[c])) ++c;
-    kept[t] = c;
-  }
+  parallel_detail::parallel_chunks(blocks, 1, threads, [&](long t0, long t1) {
+    for (long t = t0; t < t1; ++t) {
+      std::size_t c = 0;
+      Point* dst = base + begin[t];
+      for (std::size_t k = begin[t]; k < begin[t + 1]; ++k)
+        if (produce(k, dst[c])) ++c;
+      kept[t] = c;
+    }
+  });
   std::size_t total = kept[0];
-  for (int t = 1; t < threads; ++t) {
+  for (int t = 1; t < blocks; ++t) {
     if (kept[t] > 0 && total != begin[t]) std::memmove(base + total, base + begin[t], kept[t] * sizeof(Point));
     total += kept[t];
   }
@@ -184,49 +191,50 @@ Cloud segment(Cloud in, const SegmentParams& params, SegmentStats* stats) {
   const std::size_t n = in.points.size();
   const int max_threads = std::max(1, omp_get_max_threads());
   const int threads = n < 8192 ? 1 : max_threads;
-  std::vector<std::size_t> begin(threads + 1, 0), kept(threads, 0), n_ooi(threads, 0), n_far(threads, 0);
-  for (int t = 0; t <= threads; ++t) begin[t] = n * static_cast<std::size_t>(t) / threads;
+  const int blocks = threads == 1 ? 1 : kBlocksPerThread * threads;  // as in parallel_compact
+  std::vector<std::size_t> begin(blocks + 1, 0), kept(blocks, 0), n_ooi(blocks, 0), n_far(blocks, 0);
+  for (int t = 0; t <= blocks; ++t) begin[t] = n * static_cast<std::size_t>(t) / static_cast<std::size_t>(blocks);
   Point* base = in.points.data();
   constexpr std::size_t kChunk = 4096;
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    cv::Mat bgr(1, static_cast<int>(kChunk), CV_8UC3), hsv(1, static_cast<int>(kChunk), CV_8UC3);
-    std::size_t c = 0, ooi = 0, far = 0;
-    Point* dst = base + begin[t];
-    for (std::size_t k0 = begin[t]; k0 < begin[t + 1]; k0 += kChunk) {
-      const std::size_t len = std::min(kChunk, begin[t + 1] - k0);
-      std::uint8_t* px = bgr.ptr<std::uint8_t>();
-      for (std::size_t q = 0; q < len; ++q) {
-        const Point& p = base[k0 + q];
-        px[3 * q] = p.b;
-        px[3 * q + 1] = p.g;
-        px[3 * q + 2] = p.r;
-      }
-      const cv::Mat in_view = bgr.colRange(0, static_cast<int>(len));
-      cv::Mat out_view = hsv.colRange(0, static_cast<int>(len));
-      cv::cvtColor(in_view, out_view, cv::COLOR_BGR2HSV);  // 8-bit: H in [0, 180)
-      const std::uint8_t* h = out_view.ptr<std::uint8_t>();
-      for (std::size_t q = 0; q < len; ++q) {
-        const Point& p = base[k0 + q];
-        if (!is_valid(p)) continue;
-        const bool sel = th.selects(h[3 * q], h[3 * q + 1], h[3 * q + 2]);
-        if (sel && limited) {
-          const double r_sq = double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z;
-          if (r_sq > range_sq) { ++far; continue; }  // beyond the detection range: dropped
+  parallel_detail::parallel_chunks(blocks, 1, threads, [&](long t0, long t1) {
+    for (long t = t0; t < t1; ++t) {
+      cv::Mat bgr(1, static_cast<int>(kChunk), CV_8UC3), hsv(1, static_cast<int>(kChunk), CV_8UC3);
+      std::size_t c = 0, ooi = 0, far = 0;
+      Point* dst = base + begin[t];
+      for (std::size_t k0 = begin[t]; k0 < begin[t + 1]; k0 += kChunk) {
+        const std::size_t len = std::min(kChunk, begin[t + 1] - k0);
+        std::uint8_t* px = bgr.ptr<std::uint8_t>();
+        for (std::size_t q = 0; q < len; ++q) {
+          const Point& p = base[k0 + q];
+          px[3 * q] = p.b;
+          px[3 * q + 1] = p.g;
+          px[3 * q + 2] = p.r;
         }
-        Point& o = dst[c++];  // index <= k0 + q: in place is safe
-        o = p;
-        o.label = sel ? kOoiLabel : 0u;
-        ooi += sel ? 1 : 0;
+        const cv::Mat in_view = bgr.colRange(0, static_cast<int>(len));
+        cv::Mat out_view = hsv.colRange(0, static_cast<int>(len));
+        cv::cvtColor(in_view, out_view, cv::COLOR_BGR2HSV);  // 8-bit: H in [0, 180)
+        const std::uint8_t* h = out_view.ptr<std::uint8_t>();
+        for (std::size_t q = 0; q < len; ++q) {
+          const Point& p = base[k0 + q];
+          if (!is_valid(p)) continue;
+          const bool sel = th.selects(h[3 * q], h[3 * q + 1], h[3 * q + 2]);
+          if (sel && limited) {
+            const double r_sq = double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z;
+            if (r_sq > range_sq) { ++far; continue; }  // beyond the detection range: dropped
+          }
+          Point& o = dst[c++];  // index <= k0 + q: in place is safe
+          o = p;
+          o.label = sel ? kOoiLabel : 0u;
+          ooi += sel ? 1 : 0;
+        }
       }
+      kept[t] = c;
+      n_ooi[t] = ooi;
+      n_far[t] = far;
     }
-    kept[t] = c;
-    n_ooi[t] = ooi;
-    n_far[t] = far;
-  }
+  });
   std::size_t total = kept[0];
-  for (int t = 1; t < threads; ++t) {
+  for (int t = 1; t < blocks; ++t) {
     if (kept[t] > 0 && total != begin[t]) std::memmove(base + total, base + begin[t], kept[t] * sizeof(Point));
     total += kept[t];
   }
@@ -237,7 +245,7 @@ Cloud segment(Cloud in, const SegmentParams& params, SegmentStats* stats) {
   if (stats) {
     stats->ooi = 0;
     stats->dropped_beyond_range = 0;
-    for (int t = 0; t < threads; ++t) { stats->ooi += n_ooi[t]; stats->dropped_beyond_range += n_far[t]; }
+    for (int t = 0; t < blocks; ++t) { stats->ooi += n_ooi[t]; stats->dropped_beyond_range += n_far[t]; }
     stats->obstacles = total - stats->ooi;
   }
   return in;

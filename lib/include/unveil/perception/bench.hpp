@@ -30,6 +30,11 @@ BenchFrame render_bench_frame(std::uint64_t seed, double distance_m, double scal
 /// in [0.2, 0.9]) at a distance in 0.3-0.5 m; the most occluded one seen if none qualifies.
 BenchFrame render_occluded_frame(std::uint64_t first_seed = 1, double distance_m = 0.4, double scale = 1.0);
 
+/// A plain read of every `every`-th point's xyz and colour on omp_get_max_threads() threads,
+/// shared out as classify_frame()'s work is: the memory floor of a front end that looks at those
+/// points. Returns a sum of what it read, so that the read cannot be optimised away.
+double read_every_point(const Cloud& cloud, int every);
+
 /// The robot's per-frame pipeline from the full frame in memory to the twist: undersample(every)
 /// (skipped when every == 1: drop_invalid), segment(params), split_by_label, fused in one pass
 /// (classify_frame), then u_c with the pruned v_c2 on `threads` threads.
