@@ -23,6 +23,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <exception>
 #include <mutex>
 #include <thread>
 #include <type_traits>
@@ -55,13 +56,15 @@ class ChunkPool {
 
   /// body(b, e) over the chunks [b, e) of [0, n), `chunk` long, on the caller and up to
   /// `threads` - 1 helpers, in no particular order. Returns when all are done. A job already
-  /// running (another caller) makes this one run on the caller alone.
+  /// running (another caller, or a body calling this) makes this one run on the caller alone.
+  /// An exception from body on the caller is rethrown once the helpers are out of the job; body
+  /// must not throw on a helper (std::terminate).
   template <typename F>
   void run(long n, long chunk, int threads, F&& body) {
     chunk = std::max(1L, chunk);
     const int helpers = std::min(threads - 1, static_cast<int>((n + chunk - 1) / chunk) - 1);
-    std::unique_lock<std::mutex> busy(run_mutex_, std::try_to_lock);
-    if (helpers <= 0 || !busy.owns_lock()) {
+    std::unique_lock<std::mutex> busy(run_mutex_, std::defer_lock);
+    if (helpers <= 0 || in_job() || !busy.try_lock()) {
       for (long b = 0; b < n; b += chunk) body(b, std::min(n, b + chunk));
       return;
     }
@@ -79,7 +82,15 @@ class ChunkPool {
       { std::lock_guard<std::mutex> lk(wake_mutex_); }
       wake_.notify_all();
     }
-    work();
+    in_job() = true;
+    std::exception_ptr error;
+    try {
+      work();
+    } catch (...) {
+      error = std::current_exception();
+      next_.store(n, std::memory_order_relaxed);  // no more chunks for the helpers either
+    }
+    in_job() = false;
     // Close: a helper that joins from now on sees the state changed and leaves; wait for the ones
     // that joined before (each on at most one chunk now, as the counter is past n).
     state_.store(open & ~std::uint64_t{1}, std::memory_order_seq_cst);
@@ -87,6 +98,7 @@ class ChunkPool {
       if (spins < 4096) cpu_relax();
       else std::this_thread::yield();  // the helper was descheduled mid-chunk
     }
+    if (error) std::rethrow_exception(error);
   }
 
  private:
@@ -98,6 +110,12 @@ class ChunkPool {
     for (long b; (b = next_.fetch_add(chunk, std::memory_order_relaxed)) < n;) call_(ctx_, b, std::min(n, b + chunk));
   }
 
+  /// Whether this thread is inside a job (as its caller or a helper).
+  static bool& in_job() {
+    static thread_local bool inside = false;
+    return inside;
+  }
+
   void ensure_helpers(int count) {
     while (static_cast<int>(started_) < count) {
       const int id = static_cast<int>(started_++);
@@ -106,6 +124,7 @@ class ChunkPool {
   }
 
   void helper(int id) {
+    in_job() = true;  // a body that calls run() runs that job alone
     std::uint64_t seen = state_.load(std::memory_order_acquire) >> 1;  // jobs before this thread: not its own
     for (;;) {
       std::uint64_t s = state_.load(std::memory_order_acquire);
