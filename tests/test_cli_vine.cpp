@@ -185,3 +185,22 @@ TEST_CASE("vine: the loop's clamp defaults are recorded, and the flags override 
   CHECK(rb.setup.control.r_hat_min == 2e-4);
   CHECK(test::run_unveil("vine --duration 0.1 --low-pass x").exit_code == 1);
 }
+
+TEST_CASE("vine: the default fixed v_c2 latency makes two runs give the same figures", "[vine]") {
+  // 1.5 s: the stalk is detected (so v_c2 acts) and the v_c2 arrival times matter.
+  const auto a = test::run_unveil("vine --duration 1.5 --quiet");
+  const auto b = test::run_unveil("vine --duration 1.5 --quiet --threads 1");
+  INFO(a.err << b.err);
+  REQUIRE(a.exit_code == 0);
+  REQUIRE(b.exit_code == 0);
+  auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  CHECK(ja.at("time_detection_s").get<double>() >= 0.0);
+  for (auto* j : {&ja, &jb})
+    for (const char* key : {"wall_s", "max_pipeline_ms", "median_pipeline_ms", "max_render_ms", "max_every_cycle_ms"})
+      j->erase(key);
+  CHECK(ja.dump() == jb.dump());  // every figure, bit for bit, whatever the thread count and machine load
+  const auto m = test::run_unveil("vine --duration 0.2 --quiet --latency measured");
+  CHECK(m.exit_code == 0);
+  CHECK(test::run_unveil("vine --duration 0.2 --quiet --latency soon").exit_code == 1);
+  CHECK(test::run_unveil("vine --duration 0.2 --quiet --latency -1").exit_code == 1);
+}

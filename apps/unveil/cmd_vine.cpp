@@ -21,6 +21,21 @@
 namespace fs = std::filesystem;
 
 namespace unveil::app {
+
+/// A Python 3 with matplotlib for the figure scripts: $UNVEIL_PYTHON, else python3 on PATH, else
+/// /usr/bin/python3; empty when none imports matplotlib. Also used by `unveil vine-bench`.
+std::string find_python() {
+  std::vector<std::string> cands;
+  if (const char* env = std::getenv("UNVEIL_PYTHON")) cands.push_back(env);
+  cands.push_back("python3");
+  cands.push_back("/usr/bin/python3");
+  for (const auto& c : cands) {
+    const std::string cmd = "'" + c + "' -c 'import matplotlib' >/dev/null 2>&1";
+    if (std::system(cmd.c_str()) == 0) return c;
+  }
+  return {};
+}
+
 namespace {
 
 struct Options {
@@ -31,7 +46,7 @@ struct Options {
   std::string rate = "paper", controller = "paper";
   std::string out;
   std::string frame_every = "1", joints_every = "1";
-  std::string latency;
+  std::string latency = "50";
   std::string noise, seed = "0";
   std::string render = "columns";
   std::string range = "0.5";
@@ -61,18 +76,6 @@ ControlParams resolve_vine_control(const ControlOptions& c) {
 std::string figure_script() {
   if (const char* env = std::getenv("UNVEIL_VINE_FIGURES")) return env;
   return (fs::path(__FILE__).parent_path().parent_path() / "plots" / "vine_figures.py").string();
-}
-
-std::string find_python() {
-  std::vector<std::string> cands;
-  if (const char* env = std::getenv("UNVEIL_PYTHON")) cands.push_back(env);
-  cands.push_back("python3");
-  cands.push_back("/usr/bin/python3");
-  for (const auto& c : cands) {
-    const std::string cmd = "'" + c + "' -c 'import matplotlib' >/dev/null 2>&1";
-    if (std::system(cmd.c_str()) == 0) return c;
-  }
-  return {};
 }
 
 nlohmann::json summary_out(const sim::VineSummary& s) {
@@ -154,7 +157,7 @@ int run(const Options& o) {
     const auto v = parse_number_list(w, 2, "--camera-outage");
     cfg.camera_outages.emplace_back(v[0], v[1]);
   }
-  if (!o.latency.empty()) cfg.latency_s = parse_number(o.latency, "--latency") / 1000.0;
+  if (o.latency != "measured") cfg.latency_s = parse_number(o.latency, "--latency") / 1000.0;
   if (!o.noise.empty()) cfg.render.noise_c = parse_number(o.noise, "--noise");
   cfg.render.seed = static_cast<std::uint64_t>(parse_int(o.seed, "--seed", 0));
   if (!o.q0.empty()) {
@@ -262,13 +265,15 @@ const Registrar reg(
       sub.add_option("--duration", o->duration, "simulated time [s] (default 10)");
       sub.add_option("--wind", o->wind, "leaf sway AMPLITUDE,FREQUENCY [rad, Hz], or off (default: the scene's, 0.08,0.5)");
       sub.add_option("--rate", o->rate,
-                     "paper: v_c2 once per frame, held after the measured compute time; every-cycle: recomputed every "
+                     "paper: v_c2 once per frame, held from capture + --latency; every-cycle: recomputed every "
                      "2 ms from the latest frame (default paper)");
       sub.add_option("--controller", o->controller, "paper (v_c1 + v_c2) or reach-only (v_c1 alone) (default paper)");
       sub.add_option("--out", o->out, "record the run into DIR (frames/, frames.csv, joints.csv, twists.csv, summary.json, figures)");
       sub.add_option("--frame-every", o->frame_every, "with --out: write every N-th frame's PCD (default 1)");
       sub.add_option("--joints-every", o->joints_every, "with --out: joints/twists row every N cycles (default 1 = 2 ms)");
-      sub.add_option("--latency", o->latency, "fixed v_c2 latency [ms] instead of the measured pipeline time");
+      sub.add_option("--latency", o->latency,
+                     "v_c2 latency [ms]: fixed, so that two runs give the same figures on any machine, or 'measured' "
+                     "(each frame's pipeline wall time: the trajectory then depends on the machine's speed) (default 50)");
       sub.add_option("--noise", o->noise, "depth noise c of sigma = c z^2 [1/m] (default 0.0025)");
       sub.add_option("--seed", o->seed, "noise seed of the first frame (frame k uses SEED + k) (default 0)");
       sub.add_option("--render", o->render,
