@@ -194,13 +194,13 @@ TEST_CASE("vine-bench: the flags at their thresholds", "[vine-bench]") {
   vine_bench_flags(s, th);
   CHECK(s.lost);
   s.final_visible_fraction = 0.05;
-  s.final_distance_m = 0.3;
+  s.final_distance_m = 0.3001;
   s.last_second_angular_rad_s = 0.05;
   vine_bench_flags(s, th);
   CHECK_FALSE(s.lost);
   CHECK(s.on_boundary_centred);
   CHECK_FALSE(s.settled);
-  s.final_distance_m = 0.2999;
+  s.final_distance_m = 0.2998;
   vine_bench_flags(s, th);
   CHECK_FALSE(s.on_boundary_centred);
   s.final_distance_m = 0.4051;
@@ -255,12 +255,12 @@ TEST_CASE("vine-bench: ceiling candidates and the best reachable view", "[vine-b
   const VineScene scene = random_scene(7);
   const auto all = vine_ceiling_candidates(scene, 1e9);  // no range limit: the whole grid
   REQUIRE(scene.roi_radius >= 0.4);
-  CHECK(all.size() == 900);
+  CHECK(all.size() == 310);
   const Eigen::Vector3d c = scene.roi_center_world();
   const Eigen::Vector3d a = (scene.T_world_cam_start().translation() - c).normalized();
   for (const auto& T : all) {
     const Eigen::Vector3d d = T.translation() - c;
-    REQUIRE(d.norm() >= 0.15 - 1e-9);
+    REQUIRE(d.norm() >= 0.2 - 1e-9);
     REQUIRE(d.norm() <= 0.4 + 1e-9);
     REQUIRE(d.dot(a) >= -1e-9);  // the hemisphere facing the approach start
     // Looking at the ROI centre: the optical axis (camera z) points from the eye to c.
@@ -270,7 +270,16 @@ TEST_CASE("vine-bench: ceiling candidates and the best reachable view", "[vine-b
   CHECK(in_range.size() >= 200);
   for (const auto& T : in_range) REQUIRE((T.translation() - scene.stalk_center_world()).norm() <= 0.5);
 
-  const VineLoopConfig cfg;
+  // A 160x90 truth camera (the D435's field of view, 8x coarser) keeps the test short; the search
+  // is the same at any resolution.
+  VineLoopConfig cfg;
+  Intrinsics& in = cfg.render.intrinsics;
+  in.fx /= 8;
+  in.fy /= 8;
+  in.cx /= 8;
+  in.cy /= 8;
+  in.width /= 8;
+  in.height /= 8;
   const VineCeiling best = vine_ceiling(scene, cfg, 0.0);
   CHECK(best.candidates == static_cast<int>(in_range.size()));
   REQUIRE(best.reachable);

@@ -247,9 +247,10 @@ const Registrar reg(
       sub.add_flag("--json", o->json, "one JSON object on stdout instead of the table");
       sub.add_flag("--ceiling", o->ceiling,
                    "per scene, also the best full-resolution visible fraction over the candidate views: positions "
-                   "0.15-0.40 m from the ROI centre in 5 cm steps on the hemisphere facing the approach start (polar "
-                   "angle 0-90 deg in 10 deg steps, round(24 sin) azimuths), within 0.5 m of the stalk, looking at the "
-                   "ROI centre, reachable by the camera IK within the joint limits");
+                   "0.20-0.40 m from the ROI centre in 5 cm steps on the hemisphere facing the approach start (polar "
+                   "angle 0-90 deg in 15 deg steps, round(14 sin) azimuths: 310 views), within 0.5 m of the stalk, "
+                   "looking at the ROI centre, reachable by the camera IK within the joint limits, rendered at the "
+                   "run's end time (about 12 s more per scene)");
       sub.add_flag("--no-figures", o->no_figures, "with --out: no PNG figures");
       sub.add_flag("--force", o->force, "with --out: write into a non-empty directory");
       sub.add_flag("--quiet", o->quiet, "no progress on stderr");

@@ -278,12 +278,12 @@ std::vector<Eigen::Isometry3d> vine_ceiling_candidates(const VineScene& scene, d
   const Eigen::Vector3d v = a.cross(u);
   const Eigen::Vector3d stalk = scene.stalk_center_world();
   std::vector<Eigen::Isometry3d> out;
-  for (int ir = 0; ir < 6; ++ir) {
-    const double rho = 0.15 + 0.05 * ir;
+  for (int ir = 0; ir < 5; ++ir) {
+    const double rho = 0.20 + 0.05 * ir;
     if (rho > scene.roi_radius + 1e-12) break;
-    for (int ia = 0; ia <= 9; ++ia) {
-      const double alpha = ia * 10.0 * kPi / 180.0;
-      const int n_az = std::max(1, static_cast<int>(std::lround(24.0 * std::sin(alpha))));
+    for (int ia = 0; ia <= 6; ++ia) {
+      const double alpha = ia * 15.0 * kPi / 180.0;
+      const int n_az = std::max(1, static_cast<int>(std::lround(14.0 * std::sin(alpha))));
       for (int j = 0; j < n_az; ++j) {
         const double phi = 2.0 * kPi * j / n_az;
         const Eigen::Vector3d d = std::cos(alpha) * a + std::sin(alpha) * (std::cos(phi) * u + std::sin(phi) * v);

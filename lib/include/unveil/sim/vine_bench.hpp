@@ -139,11 +139,11 @@ std::string vine_visible_csv_rows(const VineBenchScene& s);
 
 /// The ceiling's candidate views of a scene, before the reachability test: the ROI centre c,
 /// the approach axis a = (approach start eye - c) / |...|, and camera positions c + rho d looking
-/// at c (look_at) for rho in {0.15, 0.20, ..., 0.40} m (clipped to the ROI radius) and unit
-/// directions d with angle alpha = 0, 10, ..., 90 deg from a (the hemisphere facing the
-/// approach start) at round(24 sin alpha) (at least 1) equally spaced azimuths: 150 directions,
-/// 900 views for r = 0.4. Only the views within the stalk's detection range (distance from the
-/// stalk centre <= ooi_range_m) are kept.
+/// at c (look_at) for rho in {0.20, 0.25, ..., 0.40} m (clipped to the ROI radius) and unit
+/// directions d with angle alpha = 0, 15, ..., 90 deg from a (the hemisphere facing the
+/// approach start) at round(14 sin alpha) (at least 1) equally spaced azimuths: 62 directions,
+/// 310 views for r = 0.4. Only the views within the stalk's detection range (distance from the
+/// stalk centre <= ooi_range_m) are kept. (Each costs a full-resolution truth render, ~40 ms.)
 std::vector<Eigen::Isometry3d> vine_ceiling_candidates(const VineScene& scene, double ooi_range_m);
 
 struct VineCeiling {
