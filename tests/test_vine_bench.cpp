@@ -126,7 +126,7 @@ TEST_CASE("vine-bench: --jobs does not change the results, shard CSVs concatenat
   // Every flag against its definition, from the row's own values; the aggregates from the rows.
   const auto rows = csv_rows(csv1);
   REQUIRE(rows.size() == 3);
-  std::size_t unveiled = 0, lost = 0, settled = 0, centred = 0;
+  int unveiled = 0, lost = 0, settled = 0, centred = 0;
   double vis_sum = 0.0, vis_min = 2.0, clearance = 1e9;
   bool limits = true;
   for (std::size_t k = 0; k < rows.size(); ++k) {
@@ -145,10 +145,10 @@ TEST_CASE("vine-bench: --jobs does not change the results, shard CSVs concatenat
     CHECK(num(r, "frames") == 23);  // 1.5 s at 15 fps: frames at 0, 1/15, ..., 22/15 s
     // The D435 reads nothing nearer than its 0.1 m minimum depth, so neither can the clearance.
     CHECK(num(r, "min_obstacle_clearance_m") >= 0.1);
-    unveiled += flag(r, "unveiled");
-    lost += flag(r, "lost");
-    settled += flag(r, "settled");
-    centred += flag(r, "on_boundary_centred");
+    unveiled += flag(r, "unveiled") ? 1 : 0;
+    lost += flag(r, "lost") ? 1 : 0;
+    settled += flag(r, "settled") ? 1 : 0;
+    centred += flag(r, "on_boundary_centred") ? 1 : 0;
     vis_sum += fin;
     vis_min = std::min(vis_min, fin);
     clearance = std::min(clearance, num(r, "min_obstacle_clearance_m"));
@@ -162,7 +162,7 @@ TEST_CASE("vine-bench: --jobs does not change the results, shard CSVs concatenat
   CHECK(j1.at("final_visible_min").get<double>() == vis_min);
   CHECK(j1.at("min_obstacle_clearance_m").get<double>() == Approx(clearance).epsilon(1e-15));
   CHECK(j1.at("limits_ok").get<bool>() == limits);
-  const auto ci = wilson_interval(unveiled, 3);
+  const auto ci = wilson_interval(static_cast<std::size_t>(unveiled), 3);
   CHECK(j1.at("unveiled_rate_ci95").at(0).get<double>() == ci.first);
   CHECK(j1.at("unveiled_rate_ci95").at(1).get<double>() == ci.second);
   // visible.csv: one row per frame of each scene, in scene order.
