@@ -51,6 +51,12 @@ std::string figure_script() {
   return (fs::path(__FILE__).parent_path().parent_path() / "plots" / "vine_bench_figures.py").string();
 }
 
+std::string fmt_ms(double seconds) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%g ms", seconds * 1000.0);
+  return buf;
+}
+
 nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 /// --out: refused before the run when it is a file, a non-empty directory (without --force) or
@@ -203,9 +209,14 @@ int run(const Options& o) {
                 r.initial_visible_fraction, r.final_visible_fraction, r.time_detection_s, r.final_distance_m,
                 r.min_obstacle_clearance_m, flags.c_str());
   }
-  std::printf("%s controller, latency %s, %.1f s per scene, %zu scenes (seeds %ld + [%zu, %zu)), %.1f s wall on %d jobs\n",
-              controller.c_str(), params.latency_s ? (std::to_string(*params.latency_s * 1000.0).substr(0, 5) + " ms").c_str() : "measured",
-              params.duration_s, s.scenes, first, begin, end, wall, jobs);
+  if (res.empty()) {  // a shard of more shards than scenes
+    std::printf("shard %zu/%zu of %ld scenes: no scene\n", shard_i, shard_k, n_scenes);
+    return rc;
+  }
+  const std::string latency = params.latency_s ? fmt_ms(*params.latency_s) : std::string("measured");
+  std::printf("%s controller, v_c2 latency %s, %.1f s per scene, %zu scenes (seeds %lu-%lu), %.1f s wall on %d jobs\n",
+              controller.c_str(), latency.c_str(), params.duration_s, s.scenes, static_cast<unsigned long>(first_seed + begin),
+              static_cast<unsigned long>(first_seed + end - 1), wall, jobs);
   std::printf("  unveiled (final >= 0.9)     %zu (%.1f %%, 95 %% CI %.1f-%.1f %%)\n", s.unveiled,
               100.0 * sim::VineBenchSummary::rate(s.unveiled, s.scenes), 100.0 * s.unveiled_ci95.first,
               100.0 * s.unveiled_ci95.second);
@@ -250,7 +261,7 @@ const Registrar reg(
                    "0.20-0.40 m from the ROI centre in 5 cm steps on the hemisphere facing the approach start (polar "
                    "angle 0-90 deg in 15 deg steps, round(14 sin) azimuths: 310 views), within 0.5 m of the stalk, "
                    "looking at the ROI centre, reachable by the camera IK within the joint limits, rendered at the "
-                   "run's end time (about 12 s more per scene)");
+                   "run's end time (310 full-resolution renders: tens of seconds more per scene)");
       sub.add_flag("--no-figures", o->no_figures, "with --out: no PNG figures");
       sub.add_flag("--force", o->force, "with --out: write into a non-empty directory");
       sub.add_flag("--quiet", o->quiet, "no progress on stderr");
