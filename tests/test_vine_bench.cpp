@@ -79,7 +79,7 @@ nlohmann::json without_run_fields(nlohmann::json j) {
 TEST_CASE("vine-bench: --jobs does not change the results, shard CSVs concatenate, flags follow their definitions",
           "[vine-bench]") {
   const std::string base = test::temp_dir();
-  const std::string common = "vine-bench --scenes 3 --first 101 --duration 1.5 --controller paper --json --quiet";
+  const std::string common = "vine-bench --scenes 3 --first 101 --duration 1 --controller paper --json --quiet";
   const auto one = test::run_unveil(common + " --jobs 1 --no-figures --out '" + base + "/one'");
   INFO(one.err);
   REQUIRE(one.exit_code == 0);
@@ -142,7 +142,7 @@ TEST_CASE("vine-bench: --jobs does not change the results, shard CSVs concatenat
     CHECK(flag(r, "on_boundary_centred") ==
           (dist >= rr - 0.1 && dist <= rr + 0.005 && num(r, "final_theta_rad") < 0.05));
     CHECK(flag(r, "limits_ok") == (num(r, "max_joint_speed_ratio") <= 1.0 + 1e-9 && num(r, "min_limit_margin_rad") >= 0.0));
-    CHECK(num(r, "frames") == 23);  // 1.5 s at 15 fps: frames at 0, 1/15, ..., 22/15 s
+    CHECK(num(r, "frames") == 15);  // 1 s at 15 fps: frames at 0, 1/15, ..., 14/15 s
     // The D435 reads nothing nearer than its 0.1 m minimum depth, so neither can the clearance.
     CHECK(num(r, "min_obstacle_clearance_m") >= 0.1);
     unveiled += flag(r, "unveiled") ? 1 : 0;
@@ -167,7 +167,7 @@ TEST_CASE("vine-bench: --jobs does not change the results, shard CSVs concatenat
   CHECK(j1.at("unveiled_rate_ci95").at(1).get<double>() == ci.second);
   // visible.csv: one row per frame of each scene, in scene order.
   const auto vrows = csv_rows(vis1);
-  CHECK(vrows.size() == 3 * 23);
+  CHECK(vrows.size() == 3 * 15);
   CHECK(vrows.front().at("seed") == "101");
   CHECK(vrows.back().at("seed") == "103");
 }

@@ -195,6 +195,10 @@ int run(const Options& o) {
     std::cout << j.dump() << std::endl;
     return rc;
   }
+  if (res.empty()) {  // a shard of more shards than scenes
+    std::printf("shard %zu/%zu of %ld scenes: no scene\n", shard_i, shard_k, n_scenes);
+    return rc;
+  }
   std::printf("%8s %8s %8s %8s %8s %8s  %s\n", "seed", "initial", "final", "t_det[s]", "dist[m]", "clear[m]",
               params.ceiling ? "flags / ceiling" : "flags");
   for (const auto& r : res) {
@@ -208,10 +212,6 @@ int run(const Options& o) {
     std::printf("%8llu %8.3f %8.3f %8.2f %8.3f %8.3f %s\n", static_cast<unsigned long long>(r.seed),
                 r.initial_visible_fraction, r.final_visible_fraction, r.time_detection_s, r.final_distance_m,
                 r.min_obstacle_clearance_m, flags.c_str());
-  }
-  if (res.empty()) {  // a shard of more shards than scenes
-    std::printf("shard %zu/%zu of %ld scenes: no scene\n", shard_i, shard_k, n_scenes);
-    return rc;
   }
   const std::string latency = params.latency_s ? fmt_ms(*params.latency_s) : std::string("measured");
   std::printf("%s controller, v_c2 latency %s, %.1f s per scene, %zu scenes (seeds %lu-%lu), %.1f s wall on %d jobs\n",
