@@ -54,33 +54,37 @@ case "${1:-}" in
     ctest --preset asan -j "$JOBS"
     ;;
   demo)
-    # The closed loop of Section VI on the default vine scene (UR5e + D435 + pipeline),
-    # recorded into out/demo/ with the paper's figures, then a short summary table.
+    # The closed loop of Section VI on the default vine scene (UR5e + D435 + pipeline), once with
+    # the default persistent-unveil controller (recorded into out/demo/ with the paper's figures)
+    # and once with the paper's law exactly (out/demo-paper/), then the two side by side.
     build >/dev/null
-    mkdir -p out/demo
-    echo "unveil vine --out out/demo --force (10 s of the Section VI loop on the default scene):" >&2
+    mkdir -p out/demo out/demo-paper
+    echo "unveil vine --out out/demo --force (10 s of the Section VI loop on the default scene, persistent-unveil):" >&2
     "$BUILD_DIR/bin/unveil" vine --out out/demo --force --quiet > out/demo/run.json
-    python3 - out/demo/run.json <<'PY'
+    echo "unveil vine --controller paper --out out/demo-paper --force (the same with the paper's law):" >&2
+    "$BUILD_DIR/bin/unveil" vine --controller paper --out out/demo-paper --force --quiet > out/demo-paper/run.json
+    python3 - out/demo/run.json out/demo-paper/run.json <<'PY'
 import json, sys
-j = json.load(open(sys.argv[1]))
-r = j["roi_radius_m"]
-rows = [
-    ("distance to the ROI centre [m]", "%.3f -> %.3f (r = %.2f)" % (j["start_distance_m"], j["final_distance_m"], r)),
-    ("centring angle theta [rad]", "%.3f -> %.4f" % (j["start_theta_rad"], j["final_theta_rad"])),
-    ("visible stalk points", "%d at first detection (t = %.2f s) -> %d at the end" % (
-        j["visible_first_detection"], j["time_detection_s"], j["visible_final"])),
-    ("visible fraction of the stalk", "%.3f at first detection -> %.3f at the end" % (
-        j["first_detection_visible_fraction"], j["final_visible_fraction"])),
-    ("time to the ROI / to settle [s]", "%.2f / %.2f" % (j["time_roi_s"], j["time_settle_s"])),
-    ("pipeline time median / max [ms]", "%.1f / %.1f" % (j["median_pipeline_ms"], j["max_pipeline_ms"])),
-    ("wall time for %.0f s simulated" % j["duration_s"], "%.1f s" % j["wall_s"]),
-    ("joint limits", "respected" if j["limits_ok"] else "EXCEEDED"),
-]
-w = max(len(a) for a, _ in rows)
-for a, b in rows:
-    print("  %-*s  %s" % (w, a, b))
+runs = [json.load(open(p)) for p in sys.argv[1:]]
+def rows(j):
+    return [
+        ("distance to the ROI centre [m]", "%.3f -> %.3f (r = %.2f)" % (j["start_distance_m"], j["final_distance_m"], j["roi_radius_m"])),
+        ("centring angle theta [rad]", "%.3f -> %.4f" % (j["start_theta_rad"], j["final_theta_rad"])),
+        ("visible stalk points", "%d (t = %.2f s) -> %d" % (j["visible_first_detection"], j["time_detection_s"], j["visible_final"])),
+        ("visible fraction of the stalk", "%.3f -> %.3f" % (j["first_detection_visible_fraction"], j["final_visible_fraction"])),
+        ("time to the ROI / to settle [s]", "%.2f / %.2f" % (j["time_roi_s"], j["time_settle_s"])),
+        ("pipeline time median / p99 [ms]", "%.1f / %.1f" % (j["median_pipeline_ms"], j["p99_pipeline_ms"])),
+        ("wall time for %.0f s simulated" % j["duration_s"], "%.1f s" % j["wall_s"]),
+        ("joint limits", "respected" if j["limits_ok"] else "EXCEEDED"),
+    ]
+table = [rows(j) for j in runs]
+w = max(len(a) for a, _ in table[0])
+c = max(len(b) for b in [r[1] for r in table[0]] + [runs[0]["controller"]])
+print("  %-*s  %-*s  %s" % (w, "", c, runs[0]["controller"], runs[1]["controller"]))
+for (a, b0), (_, b1) in zip(table[0], table[1]):
+    print("  %-*s  %-*s  %s" % (w, a, c, b0, b1))
 PY
-    echo "figures: out/demo/fig7_views.png out/demo/fig8a_path.png out/demo/fig8b_visible.png out/demo/fig9_distance.png" >&2
+    echo "figures: out/demo/fig7_views.png fig8a_path.png fig8b_visible.png fig9_distance.png (and the same in out/demo-paper/)" >&2
     echo "summary: out/demo/summary.json; recording: out/demo/frames/, joints.csv, twists.csv (unveil replay out/demo)" >&2
     ;;
   *)

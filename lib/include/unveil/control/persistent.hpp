@@ -65,8 +65,8 @@ struct PersistentParams {
   double clearance_speed = 0.15;   ///< push at the clearance distance [m/s]
   // 4. Patience.
   bool patience = true;
-  double budget_s = 6.0;           ///< unveiling time from the first detection before the hold [s]
-  double hold_gain = 1.5;          ///< [1/s] towards the best view during the hold
+  double budget_s = 7.0;           ///< unveiling time from the first detection before the hold [s]
+  double hold_gain = 2.5;          ///< [1/s] towards the best view during the hold
   // 5. Search along the ROI sphere.
   bool search = true;
   double search_voxel = 0.005;     ///< voxel edge of the obstacle map [m]
@@ -76,7 +76,7 @@ struct PersistentParams {
   int search_rings = 5;            ///< rings of candidates (8 per ring, plus the axis)
   double search_extend = 0.03;     ///< the stalk's line is extended this far past the seen voxels [m]
   double search_margin = 0.1;      ///< a candidate must see this share of the voxels more than the current view
-  double search_speed = 0.12;      ///< top speed towards the chosen view [m/s]
+  double search_speed = 0.2;       ///< top speed towards the chosen view [m/s]
   double search_gain = 2.0;        ///< [1/s] towards the chosen view
 
   /// Empty when usable; else "<field> = <value>: must be ...".
