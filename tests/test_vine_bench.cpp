@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -328,4 +329,32 @@ TEST_CASE("vine-bench: bad input is a one-line error", "[vine-bench]") {
     CHECK(r.err.find(needle) != std::string::npos);
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
   }
+}
+
+TEST_CASE("vine-bench: a scene whose approach start the arm cannot reach is counted apart, not in the rates",
+          "[vine][bench]") {
+  using namespace unveil::sim;
+  std::vector<VineBenchScene> scenes(3);
+  for (std::size_t k = 0; k < scenes.size(); ++k) {
+    scenes[k].seed = 100 + k;
+    scenes[k].detected = true;
+    scenes[k].final_visible_fraction = 0.95;
+    scenes[k].unveiled = true;
+    scenes[k].min_obstacle_clearance_m = 0.2;
+  }
+  scenes[1].start_reachable = false;
+  scenes[1].unveiled = false;
+  scenes[1].final_visible_fraction = std::numeric_limits<double>::quiet_NaN();
+  const VineBenchSummary m = summarize_vine_bench(scenes);
+  CHECK(m.unreachable == 1);
+  CHECK(m.scenes == 2);
+  CHECK(m.unveiled == 2);
+  CHECK(m.final_visible_mean == Approx(0.95));
+  CHECK(m.final_visible_min == Approx(0.95));
+  const std::string row = vine_bench_csv_row(scenes[1], "paper", false);
+  const auto cells = split(row.substr(0, row.size() - 1), ',');
+  const auto header = split(vine_bench_csv_header(false).substr(0, vine_bench_csv_header(false).size() - 1), ',');
+  REQUIRE(cells.size() == header.size());
+  REQUIRE(header[header.size() - 2] == "start_reachable");
+  CHECK(cells[cells.size() - 2] == "0");
 }

@@ -127,6 +127,7 @@ int run(const Options& o) {
   nlohmann::json j;
   j["scenes"] = s.scenes;
   j["scenes_total"] = n_scenes;
+  j["unreachable_starts"] = s.unreachable;  // scenes not run: no joint solution reaches their approach start
   j["first"] = first;
   j["seeds"] = res.empty() ? nlohmann::json(nullptr) : nlohmann::json::array({res.front().seed, res.back().seed});
   j["controller"] = controller;

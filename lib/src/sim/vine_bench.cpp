@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <mutex>
 #include <numeric>
 #include <sstream>
@@ -115,7 +116,19 @@ VineBenchScene run_vine_bench_scene(std::uint64_t seed, const VineBenchParams& p
   const VineLoopConfig cfg = params.loop_config();
   BenchObserver obs;
   obs.window_start = cfg.duration_s - params.thresholds.settle_window_s;
-  const VineSummary sum = run_vine_loop(scene, cfg, &obs);
+  VineSummary sum;
+  try {
+    sum = run_vine_loop(scene, cfg, &obs);
+  } catch (const Error& e) {
+    if (std::string(e.what()).rfind("inverse kinematics", 0) != 0) throw;
+    VineBenchScene s;  // the arm cannot start this scene: reported apart
+    s.seed = seed;
+    s.start_reachable = false;
+    s.final_visible_fraction = s.final_distance_m = s.final_theta_rad = std::numeric_limits<double>::quiet_NaN();
+    s.limits_ok = true;
+    s.wall_s = seconds_since(t0);
+    return s;
+  }
   // The last interval: from the last cycle's pose to the end pose FK(q_final).
   obs.interval_to(cfg.T_world_base * Ur5e(cfg.T_flange_cam).fk_cam(sum.q_final), cfg.duration_s);
 
@@ -194,10 +207,12 @@ std::vector<VineBenchScene> run_vine_bench(std::uint64_t first_seed, std::size_t
 
 VineBenchSummary summarize_vine_bench(const std::vector<VineBenchScene>& scenes, const VineBenchThresholds& th) {
   VineBenchSummary m;
-  m.scenes = scenes.size();
+  for (const VineBenchScene& s : scenes) m.unreachable += s.start_reachable ? 0 : 1;
+  m.scenes = scenes.size() - m.unreachable;
   double vis_sum = 0.0, ceil_sum = 0.0, ratio_sum = 0.0;
-  m.final_visible_min = scenes.empty() ? 0.0 : std::numeric_limits<double>::infinity();
+  m.final_visible_min = m.scenes == 0 ? 0.0 : std::numeric_limits<double>::infinity();
   for (const VineBenchScene& s : scenes) {
+    if (!s.start_reachable) continue;
     m.detected += s.detected ? 1 : 0;
     m.unveiled += s.unveiled ? 1 : 0;
     m.lost += s.lost ? 1 : 0;
@@ -234,7 +249,7 @@ std::string vine_bench_csv_header(bool ceiling) {
       "min_obstacle_clearance_m,max_joint_speed_ratio,min_limit_margin_rad,limits_ok,frames,detected,unveiled,lost,settled,"
       "on_boundary_centred";
   if (ceiling) h += ",ceiling,ceiling_candidates,ceiling_ik_solves,final_over_ceiling";
-  return h + ",wall_s\n";
+  return h + ",start_reachable,wall_s\n";
 }
 
 std::string vine_bench_csv_row(const VineBenchScene& s, const std::string& controller, bool ceiling) {
@@ -250,7 +265,7 @@ std::string vine_bench_csv_row(const VineBenchScene& s, const std::string& contr
   if (ceiling)
     os << ',' << fmt(s.ceiling) << ',' << s.ceiling_candidates << ',' << s.ceiling_ik_solves << ','
        << (s.ceiling > 0.0 ? fmt(s.final_visible_fraction / s.ceiling) : std::string("nan"));
-  os << ',' << fmt(s.wall_s) << '\n';
+  os << ',' << int{s.start_reachable} << ',' << fmt(s.wall_s) << '\n';
   return os.str();
 }
 

@@ -72,6 +72,9 @@ struct VisibleSample {
 
 struct VineBenchScene {
   std::uint64_t seed = 0;
+  /// False when no joint solution reaches the scene's approach start (the IK of the loop fails):
+  /// the scene is not run, and the summary counts it apart instead of in any rate.
+  bool start_reachable = true;
   // From the VineSummary.
   double roi_radius_m = 0.0;
   double initial_visible_fraction = 0.0;
@@ -114,7 +117,8 @@ std::vector<VineBenchScene> run_vine_bench(std::uint64_t first_seed, std::size_t
                                            const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 struct VineBenchSummary {
-  std::size_t scenes = 0;
+  std::size_t scenes = 0;       ///< scenes run (start reachable)
+  std::size_t unreachable = 0;  ///< scenes whose approach start no joint solution reaches
   std::size_t detected = 0, unveiled = 0, lost = 0, settled = 0, on_boundary_centred = 0;
   std::pair<double, double> unveiled_ci95{0.0, 1.0}, lost_ci95{0.0, 1.0};  ///< Wilson
   double final_visible_mean = 0.0, final_visible_min = 0.0;
