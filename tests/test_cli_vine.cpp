@@ -125,7 +125,9 @@ TEST_CASE("replay: a corrupt and a missing frame are reported by name and skippe
 
 TEST_CASE("vine: a recorded live run replays to its own v_c2 and respects the joint limits", "[vine]") {
   const std::string dir = test::temp_dir() + "/live";
-  const auto r = test::run_unveil("vine --duration 2.4 --out '" + dir + "' --frame-every 6 --no-figures --quiet");
+  // The paper's law: replay evaluates eq. (1)-(11), so its v_c1 is the loop's only without the
+  // persistent-unveil additions.
+  const auto r = test::run_unveil("vine --controller paper --duration 2.4 --out '" + dir + "' --frame-every 6 --no-figures --quiet");
   INFO(r.err);
   REQUIRE(r.exit_code == 0);
   const auto s = nlohmann::json::parse(r.out);
@@ -196,7 +198,7 @@ TEST_CASE("vine: the default fixed v_c2 latency makes two runs give the same fig
   auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
   CHECK(ja.at("time_detection_s").get<double>() >= 0.0);
   for (auto* j : {&ja, &jb})
-    for (const char* key : {"wall_s", "max_pipeline_ms", "median_pipeline_ms", "max_render_ms", "max_every_cycle_ms"})
+    for (const char* key : {"wall_s", "max_pipeline_ms", "median_pipeline_ms", "p99_pipeline_ms", "max_render_ms", "max_every_cycle_ms"})
       j->erase(key);
   CHECK(ja.dump() == jb.dump());  // every figure, bit for bit, whatever the thread count and machine load
   const auto m = test::run_unveil("vine --duration 0.2 --quiet --latency measured");

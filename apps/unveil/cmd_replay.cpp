@@ -65,6 +65,9 @@ int run(const Options& o) {
     std::cerr << "unveil replay: " << o.dir << ": the run did not finish (" << rec.frames.size()
               << " frames recorded" << (rec.torn_lines > 0 ? ", a cut-short last line dropped" : "")
               << "); processing what is there" << std::endl;
+  if (rec.setup.controller != "paper")
+    std::cerr << "unveil replay: " << o.dir << ": recorded with the " << rec.setup.controller
+              << " controller; replay evaluates the paper's law, eq. (1)-(11), on its frames" << std::endl;
   std::vector<const sim::FrameRow*> frames;
   for (const auto& f : rec.frames)
     if (!f.file.empty()) frames.push_back(&f);
