@@ -6,6 +6,8 @@
 
 #include "unveil/control/persistent.hpp"
 #include "unveil/control/roi.hpp"
+#include "unveil/robot/two_rate_loop.hpp"
+#include "unveil/robot/ur5e.hpp"
 
 using unveil::DepthView;
 using unveil::OoiMemory;
@@ -247,4 +249,30 @@ TEST_CASE("occlusion field equals its definition summed over every pair (the box
     CHECK(f.m == obs.size());
     CHECK((f.mean_push - total).norm() <= 1e-9 * std::max(1.0, total.norm()));
   }
+}
+
+TEST_CASE("the free roll about the optical axis acts only near a joint limit, and away from it",
+          "[control][persistent][robot]") {
+  const unveil::Ur5e arm;
+  unveil::JointVector q;
+  q << 0.3, -1.2, 1.4, -1.7, -1.5, 0.2;  // every joint far from its limits
+  // The ROI centre 0.3 m straight ahead: inside the ROI and centred, so v_c1 of eq. (3) is zero.
+  const auto roi_ahead = [&](const unveil::JointVector& qq) { return Eigen::Vector3d(arm.fk_cam(qq) * V3(0, 0, 0.3)); };
+  unveil::TwoRateLoopParams off, on;
+  on.limit_avoid_gain = 1.0;
+  {
+    unveil::TwoRateLoop a(arm, off, q, roi_ahead(q)), b(arm, on, q, roi_ahead(q));
+    const auto sa = a.step(), sb = b.step();
+    CHECK(sa.v_c1.norm() < 1e-9);
+    CHECK(sb.v_c1 == sa.v_c1);  // mid-range: the addition changes nothing
+    CHECK(b.q() == a.q());
+  }
+  // Wrist 1 half a radian from its +360 deg limit: the roll turns it back.
+  q(3) = on.stepper.q_max(3) - 0.5;
+  unveil::TwoRateLoop a(arm, off, q, roi_ahead(q)), b(arm, on, q, roi_ahead(q));
+  const auto sa = a.step(), sb = b.step();
+  CHECK(std::abs(sb.v_c1(5)) > 1e-3);
+  CHECK(sb.v_c1.head<5>() == sa.v_c1.head<5>());  // only the roll
+  CHECK(a.q()(3) == Approx(q(3)).margin(1e-9));
+  CHECK(b.q()(3) < q(3));  // (by little here: wrist 3 does most of a roll in this pose)
 }

@@ -1,5 +1,6 @@
 #include "unveil/robot/two_rate_loop.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -82,10 +83,14 @@ double TwoRateLoop::limit_avoid_roll() const {
   e6(5) = 1.0;
   const JointVector x = J.transpose() * (J * J.transpose() + 1e-4 * Jacobian6::Identity()).ldlt().solve(e6);
   const StepperParams& sp = params_.stepper;
+  // H = sum_i max(0, |q_i - mid_i| - (half_i - band))^2 / band^2: zero (and the roll left alone,
+  // so that the camera can settle) unless a joint is within `band` of a limit.
+  constexpr double band = 1.0;  // [rad]
   double g = 0.0;  // dH/dw_z
   for (int i = 0; i < 6; ++i) {
     const double mid = 0.5 * (sp.q_max(i) + sp.q_min(i)), half = 0.5 * (sp.q_max(i) - sp.q_min(i));
-    g += 2.0 * (q_(i) - mid) / (half * half) * x(i);
+    const double off = q_(i) - mid, excess = std::abs(off) - (half - band);
+    if (excess > 0.0) g += 2.0 * excess / (band * band) * (off > 0.0 ? 1.0 : -1.0) * x(i);
   }
   const double w = -params_.limit_avoid_gain * g;
   return std::max(-1.0, std::min(1.0, w));

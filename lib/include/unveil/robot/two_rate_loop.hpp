@@ -47,7 +47,8 @@ struct TwoRateLoopParams {
   /// the image plane) keeps the image upright. 0: off (the paper).
   double upright_gain = 0.0;
   /// Joint-limit avoidance through the same free roll (not in the paper): w_z = -gain * dH/dw_z
-  /// with H = sum_i ((q_i - mid_i) / half_range_i)^2, dq/dw_z = J^-1 e_6 (damped), |w_z| <= 1 rad/s.
+  /// with H = sum_i max(0, |q_i - mid_i| - (half_range_i - 1 rad))^2 (zero unless a joint is within
+  /// 1 rad of a limit), dq/dw_z = J^-1 e_6 (damped), |w_z| <= 1 rad/s.
   /// 0: off (the paper).
   double limit_avoid_gain = 0.0;
 
