@@ -9,8 +9,8 @@
 
 #include "support.hpp"
 #include "unveil/io/pcd.hpp"
-#include "unveil/perception/bench.hpp"
-#include "unveil/perception/prune.hpp"
+#include "unveil/bench/bench.hpp"
+#include "unveil/control/prune.hpp"
 #include "unveil/perception/stages.hpp"
 
 namespace fs = std::filesystem;

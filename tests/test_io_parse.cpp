@@ -4,7 +4,7 @@
 #include "support.hpp"
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/io/config.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
 TEST_CASE("number lists parse strictly", "[io][cli]") {
   const auto v = unveil::parse_number_list("0.1,-2,3e-3", 3, "--roi");

@@ -7,7 +7,7 @@
 #include <random>
 
 #include "support.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 
 using unveil::Cloud;

@@ -10,9 +10,9 @@
 
 #include "support.hpp"
 #include "unveil/control/unveil.hpp"
-#include "unveil/io/error.hpp"
-#include "unveil/perception/bench.hpp"
-#include "unveil/perception/prune.hpp"
+#include "unveil/core/error.hpp"
+#include "unveil/bench/bench.hpp"
+#include "unveil/control/prune.hpp"
 
 using unveil::ControlParams;
 using unveil::Points;

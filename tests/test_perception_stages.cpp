@@ -4,7 +4,7 @@
 #include <limits>
 #include <random>
 
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/perception/stages.hpp"
 
 using unveil::Cloud;
@@ -158,7 +158,7 @@ TEST_CASE("stages: HSV thresholds validate and wrap through red", "[perception][
 }
 
 TEST_CASE("stages: segment picks the red stalk and not grapes, leaves, cane or wire", "[perception][stages][segment]") {
-  // The vine scene's colours (sim/vine_scene.cpp), at the renderer's shading extremes 0.45 .. 1.05.
+  // The vine scene's colours (render/vine_scene.cpp), at the renderer's shading extremes 0.45 .. 1.05.
   struct C { std::uint8_t r, g, b; bool ooi; };
   const C colours[] = {{200, 28, 32, true}, {62, 128, 42, false}, {72, 30, 88, false},
                        {105, 72, 44, false}, {158, 160, 166, false}, {45, 105, 30, false}};

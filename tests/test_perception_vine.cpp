@@ -4,7 +4,7 @@
 
 #include "support.hpp"
 #include "unveil/io/pcd.hpp"
-#include "unveil/perception/bench.hpp"
+#include "unveil/bench/bench.hpp"
 #include "unveil/perception/stages.hpp"
 
 namespace {

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <cstring>
 
-#include "unveil/sim/realsense.hpp"
-#include "unveil/sim/vine_scene.hpp"
+#include "unveil/render/realsense.hpp"
+#include "unveil/render/vine_scene.hpp"
 
 using namespace unveil::sim;
 

@@ -1,7 +1,7 @@
-// The free-flying camera against closed forms (lib/include/unveil/sim/free_camera.hpp).
+// The free-flying camera against closed forms (lib/include/unveil/render/free_camera.hpp).
 #include <catch2/catch.hpp>
 
-#include "unveil/sim/free_camera.hpp"
+#include "unveil/render/free_camera.hpp"
 
 using namespace unveil;
 

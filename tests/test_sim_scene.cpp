@@ -1,7 +1,7 @@
-// The `paper` preset of Section V and the visibility model (lib/include/unveil/sim/paper_scene.hpp).
+// The `paper` preset of Section V and the visibility model (lib/include/unveil/render/paper_scene.hpp).
 #include <catch2/catch.hpp>
 
-#include "unveil/sim/paper_scene.hpp"
+#include "unveil/render/paper_scene.hpp"
 
 using namespace unveil;
 

@@ -12,7 +12,7 @@
 #include "unveil/control/barrier.hpp"
 #include "unveil/control/bounds.hpp"
 #include "unveil/control/unveil.hpp"
-#include "unveil/perception/prune.hpp"
+#include "unveil/control/prune.hpp"
 
 using namespace unveil;
 

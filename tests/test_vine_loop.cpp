@@ -7,7 +7,7 @@
 
 #include "support.hpp"
 #include "unveil/control/unveil.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/sim/vine_loop.hpp"
 

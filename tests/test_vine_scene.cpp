@@ -4,10 +4,10 @@
 #include <cmath>
 
 #include "support.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
-#include "unveil/sim/realsense.hpp"
-#include "unveil/sim/vine_scene.hpp"
+#include "unveil/render/realsense.hpp"
+#include "unveil/render/vine_scene.hpp"
 
 using namespace unveil::sim;
 

@@ -18,9 +18,9 @@
 #include <thread>
 
 #include "registry.hpp"
-#include "unveil/io/error.hpp"
-#include "unveil/perception/bench.hpp"
-#include "unveil/perception/prune.hpp"
+#include "unveil/core/error.hpp"
+#include "unveil/bench/bench.hpp"
+#include "unveil/control/prune.hpp"
 #include "unveil/perception/stages.hpp"
 
 namespace unveil::app {

@@ -10,9 +10,9 @@
 #include "common.hpp"
 #include "registry.hpp"
 #include "unveil/io/cli_parse.hpp"
-#include "unveil/io/error.hpp"
-#include "unveil/sim/realsense.hpp"
-#include "unveil/sim/vine_scene.hpp"
+#include "unveil/core/error.hpp"
+#include "unveil/render/realsense.hpp"
+#include "unveil/render/vine_scene.hpp"
 
 namespace unveil::app {
 namespace {

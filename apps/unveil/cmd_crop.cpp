@@ -1,7 +1,7 @@
 // unveil crop: drops the points farther than R from the camera.
 #include "registry.hpp"
 #include "unveil/io/cli_parse.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/perception/stages.hpp"
 

@@ -14,7 +14,7 @@
 
 #include "registry.hpp"
 #include "sim_summary.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
 namespace unveil::app {
 namespace {

@@ -24,7 +24,7 @@
 #include "registry.hpp"
 #include "unveil/control/roi.hpp"
 #include "unveil/io/cli_parse.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/sim/recording.hpp"
 #include "unveil/sim/vine_loop.hpp"

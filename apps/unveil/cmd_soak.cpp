@@ -19,9 +19,9 @@
 #include "common.hpp"
 #include "registry.hpp"
 #include "unveil/io/cli_parse.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/sim/vine_loop.hpp"
-#include "unveil/sim/vine_scene.hpp"
+#include "unveil/render/vine_scene.hpp"
 
 namespace unveil::app {
 namespace {

@@ -9,7 +9,7 @@
 #include "common.hpp"
 #include "registry.hpp"
 #include "unveil/io/cli_parse.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/robot/stepper.hpp"
 
 namespace unveil::app {

@@ -31,8 +31,8 @@
 #include "unveil/control/bounds.hpp"
 #include "unveil/control/unveil.hpp"
 #include "unveil/io/cli_parse.hpp"
-#include "unveil/io/error.hpp"
-#include "unveil/perception/prune.hpp"
+#include "unveil/core/error.hpp"
+#include "unveil/control/prune.hpp"
 #include "unveil/robot/stepper.hpp"
 
 namespace unveil::app {

@@ -1,6 +1,6 @@
 // unveil undersample: the paper's uniform undersampling (Section VI), keeping every K-th point.
 #include "registry.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/perception/stages.hpp"
 

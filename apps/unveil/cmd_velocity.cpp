@@ -5,9 +5,9 @@
 #include "registry.hpp"
 #include "unveil/control/unveil.hpp"
 #include "unveil/io/cli_parse.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
-#include "unveil/perception/prune.hpp"
+#include "unveil/control/prune.hpp"
 
 namespace unveil::app {
 namespace {

@@ -16,7 +16,7 @@
 
 #include "registry.hpp"
 #include "unveil/io/cli_parse.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/sim/paper_sim.hpp"
 #include "unveil/sim/vine_bench.hpp"

@@ -1,7 +1,7 @@
 // unveil voxel: voxel-grid undersampling with PCL's VoxelGrid.
 #include "registry.hpp"
 #include "unveil/io/cli_parse.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/perception/stages.hpp"
 

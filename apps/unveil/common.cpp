@@ -1,7 +1,7 @@
 #include "common.hpp"
 
 #include "unveil/io/config.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
 namespace unveil::app {
 

@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <sstream>
 
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
 namespace unveil::app {
 namespace {

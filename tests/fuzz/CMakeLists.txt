@@ -32,10 +32,10 @@ add_library(unveil_parsers STATIC
   ${UNVEIL_ROOT}/lib/src/io/pcd.cpp
   ${UNVEIL_ROOT}/lib/src/io/config.cpp
   ${UNVEIL_ROOT}/lib/src/io/cli_parse.cpp
-  ${UNVEIL_ROOT}/lib/src/io/error.cpp
+  ${UNVEIL_ROOT}/lib/src/core/error.cpp
   ${UNVEIL_ROOT}/lib/src/control/params.cpp
-  ${UNVEIL_ROOT}/lib/src/sim/vine_scene.cpp
-  ${UNVEIL_ROOT}/lib/src/sim/realsense.cpp)  # vine_scene.cpp calls its look_at and renderer
+  ${UNVEIL_ROOT}/lib/src/render/vine_scene.cpp
+  ${UNVEIL_ROOT}/lib/src/render/realsense.cpp)  # vine_scene.cpp calls its look_at and renderer
 target_include_directories(unveil_parsers PUBLIC ${UNVEIL_ROOT}/lib/include)
 set(UNVEIL_FUZZ_PCL_INCLUDE_DIRS ${PCL_INCLUDE_DIRS})
 list(REMOVE_ITEM UNVEIL_FUZZ_PCL_INCLUDE_DIRS /usr/include /usr/local/include)

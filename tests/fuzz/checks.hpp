@@ -15,9 +15,9 @@
 #include "unveil/control/params.hpp"
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/io/config.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
-#include "unveil/sim/vine_scene.hpp"
+#include "unveil/render/vine_scene.hpp"
 
 namespace unveil_fuzz {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdlib>
 
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
 namespace unveil {
 

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <vector>
 
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 
 namespace unveil {

@@ -16,7 +16,7 @@
 #include <iterator>
 #include <sstream>
 
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
 namespace unveil {
 

@@ -12,8 +12,8 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
-#include "parallel_internal.hpp"
-#include "unveil/io/error.hpp"
+#include "../core/parallel_internal.hpp"
+#include "unveil/core/error.hpp"
 
 namespace unveil {
 

@@ -13,7 +13,7 @@
 #include "unveil/control/filters.hpp"
 #include "unveil/control/roi.hpp"
 #include "unveil/control/unveil.hpp"
-#include "unveil/sim/free_camera.hpp"
+#include "unveil/render/free_camera.hpp"
 
 namespace unveil {
 

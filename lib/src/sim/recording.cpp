@@ -12,7 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 
 namespace fs = std::filesystem;

@@ -12,7 +12,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/robot/ur5e.hpp"
 #include "unveil/sim/paper_sim.hpp"
 

@@ -9,9 +9,9 @@
 
 #include "unveil/control/barrier.hpp"
 #include "unveil/control/roi.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
-#include "unveil/perception/prune.hpp"
+#include "unveil/control/prune.hpp"
 #include "unveil/perception/stages.hpp"
 
 namespace unveil::sim {

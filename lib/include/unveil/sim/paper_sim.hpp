@@ -27,7 +27,7 @@
 #include <vector>
 
 #include "unveil/control/params.hpp"
-#include "unveil/sim/paper_scene.hpp"
+#include "unveil/render/paper_scene.hpp"
 
 namespace unveil {
 

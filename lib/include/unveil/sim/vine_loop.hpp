@@ -27,8 +27,8 @@
 #include "unveil/perception/cloud.hpp"
 #include "unveil/robot/two_rate_loop.hpp"
 #include "unveil/robot/ur5e.hpp"
-#include "unveil/sim/realsense.hpp"
-#include "unveil/sim/vine_scene.hpp"
+#include "unveil/render/realsense.hpp"
+#include "unveil/render/vine_scene.hpp"
 
 namespace unveil::sim {
 

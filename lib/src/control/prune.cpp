@@ -1,7 +1,7 @@
 // The pruning methods' names, the choice of the frustum kernel's instruction set, the brute-force
 // and KD-tree methods and the entry points (prune.hpp). The frustum method is in prune_frustum.cpp,
 // its vector kernels in prune_frustum*.cpp (see prune_internal.hpp).
-#include "unveil/perception/prune.hpp"
+#include "unveil/control/prune.hpp"
 
 #include <omp.h>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -16,7 +16,7 @@
 #include "prune_internal.hpp"
 #include "unveil/control/barrier.hpp"
 #include "unveil/control/roi.hpp"
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
 namespace unveil {
 

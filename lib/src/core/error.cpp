@@ -1,4 +1,4 @@
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
 namespace unveil {
 

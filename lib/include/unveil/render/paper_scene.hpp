@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "unveil/control/types.hpp"
-#include "unveil/sim/free_camera.hpp"
+#include "unveil/render/free_camera.hpp"
 
 namespace unveil {
 

@@ -1,4 +1,4 @@
-#include "unveil/perception/bench.hpp"
+#include "unveil/bench/bench.hpp"
 
 #include <omp.h>
 
@@ -6,12 +6,12 @@
 #include <cmath>
 #include <vector>
 
-#include "parallel_internal.hpp"
+#include "../core/parallel_internal.hpp"
 
 #include "unveil/control/roi.hpp"
-#include "unveil/io/error.hpp"
-#include "unveil/sim/realsense.hpp"
-#include "unveil/sim/vine_scene.hpp"
+#include "unveil/core/error.hpp"
+#include "unveil/render/realsense.hpp"
+#include "unveil/render/vine_scene.hpp"
 
 namespace unveil {
 

@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "unveil/perception/cloud.hpp"
-#include "unveil/sim/vine_scene.hpp"
+#include "unveil/render/vine_scene.hpp"
 
 namespace unveil::sim {
 

@@ -1,5 +1,5 @@
 // Realistic frames for `unveil bench` and the perception tests, rendered with the virtual
-// RealSense (sim/realsense.hpp): a seeded vine scene, the camera `distance_m` from the stalk's
+// RealSense (render/realsense.hpp): a seeded vine scene, the camera `distance_m` from the stalk's
 // midpoint on the line towards the scene's approach start, looking at the stalk, so that the
 // leaves placed in front of the stalk partly occlude it. And the per-frame pipeline of the paper's
 // robot: undersample -> segment -> split -> pruned v_c2 (+ v_c1), eq. (1)-(11).
@@ -9,7 +9,7 @@
 #include "unveil/control/params.hpp"
 #include "unveil/control/unveil.hpp"
 #include "unveil/perception/cloud.hpp"
-#include "unveil/perception/prune.hpp"
+#include "unveil/control/prune.hpp"
 #include "unveil/perception/stages.hpp"
 
 namespace unveil {

@@ -62,7 +62,7 @@ SimdPath simd_path();
 
 /// v_c2 of eq. (10)-(11) with the chosen pruning method, on `threads` threads (0:
 /// omp_get_max_threads(); brute and kdtree use OpenMP, frustum a pool that does not wait for a
-/// thread that has not started, see lib/src/perception/parallel_internal.hpp). Same fields as unveil_velocity_brute(): n, m, pairs, clamp counts.
+/// thread that has not started, see lib/src/core/parallel_internal.hpp). Same fields as unveil_velocity_brute(): n, m, pairs, clamp counts.
 UnveilResult unveil_velocity_pruned(const Points& ooi, const Points& obstacles, const ControlParams& params,
                                     PruneMethod method = kFastestPrune, int threads = 0);
 

@@ -17,7 +17,7 @@
 
 #include "unveil/control/types.hpp"
 #include "unveil/control/unveil.hpp"
-#include "unveil/perception/prune.hpp"
+#include "unveil/control/prune.hpp"
 
 // The frustum kernel's vector loops call log() through glibc's vector math library libmvec
 // (declared SIMD here, as glibc's own headers do under -ffast-math; accurate to a few ulp): GCC

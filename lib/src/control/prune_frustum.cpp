@@ -9,7 +9,7 @@
 #include <cstdlib>
 #include <limits>
 
-#include "parallel_internal.hpp"
+#include "../core/parallel_internal.hpp"
 #include "prune_internal.hpp"
 #include "unveil/control/barrier.hpp"
 

@@ -1,4 +1,4 @@
-#include "unveil/sim/free_camera.hpp"
+#include "unveil/render/free_camera.hpp"
 
 #include <cmath>
 

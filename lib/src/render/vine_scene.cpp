@@ -1,4 +1,4 @@
-#include "unveil/sim/vine_scene.hpp"
+#include "unveil/render/vine_scene.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -7,9 +7,9 @@
 #include <cmath>
 #include <sstream>
 
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
-#include "unveil/sim/realsense.hpp"
+#include "unveil/render/realsense.hpp"
 
 namespace unveil::sim {
 

@@ -1,4 +1,4 @@
-#include "unveil/sim/realsense.hpp"
+#include "unveil/render/realsense.hpp"
 
 #include <algorithm>
 #include <array>
@@ -7,7 +7,7 @@
 #include <cstring>
 #include <limits>
 
-#include "unveil/io/error.hpp"
+#include "unveil/core/error.hpp"
 
 namespace unveil::sim {
 

@@ -1,5 +1,5 @@
 #include "unveil/control/params.hpp"
-#include "unveil/sim/paper_scene.hpp"
+#include "unveil/render/paper_scene.hpp"
 
 #include <cmath>
 #include <limits>
