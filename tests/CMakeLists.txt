@@ -12,7 +12,18 @@ endif()
 include(Catch)
 catch_discover_tests(unveil_tests)
 
-# An outside project that finds the installed package and links unveil::unveil.
+# The include graph between lib/'s modules runs one way (docs/design.md, "Modules"); the second test
+# plants a back-include (control -> sim) and expects the check to name it.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME layers COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py
+         --lib ${PROJECT_SOURCE_DIR}/lib)
+add_test(NAME layers_fail_on_back_include COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py
+         --lib ${PROJECT_SOURCE_DIR}/lib --plant ${PROJECT_SOURCE_DIR}/lib/src/control/roi.cpp:unveil/sim/vine_loop.hpp)
+set_tests_properties(layers_fail_on_back_include PROPERTIES
+  PASS_REGULAR_EXPRESSION "lib/src/control/roi.cpp:[0-9]+: includes \"unveil/sim/vine_loop.hpp\" \\(control may not reach sim\\)")
+
+# An outside project that finds the installed package and links unveil::control alone, and
+# unveil::unveil.
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer-work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
