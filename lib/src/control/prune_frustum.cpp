@@ -158,6 +158,183 @@ struct Layer {
   std::size_t nx, ny, base;  ///< grid size and offset of its first cell in the global cell array
 };
 
+/// The rays split into those in front of the camera (regular: they use the bins) and the rest
+/// (odd: tested against every obstacle), with the regular rays' image bounding box and reach.
+struct RaySplit {
+  std::vector<std::uint32_t> regular, odd;
+  std::vector<FrustumRay> fr;  ///< per ray (regular ones only filled)
+  double amin = std::numeric_limits<double>::infinity(), amax = -amin, bmin = amin, bmax = -amin;
+  double lateral_max = 0.0, z_end_max = -std::numeric_limits<double>::infinity();
+};
+
+/// The binned obstacles: near ones (depth < kNearZ, tested by every regular ray), and the others
+/// sorted by (layer, cell) into SoA arrays with the cells' prefix sums.
+struct Bins {
+  std::vector<std::uint32_t> near;
+  std::vector<Layer> layers;
+  std::vector<std::uint32_t> cell_start;  ///< prefix sums over all layers' cells
+  std::vector<double> sx, sy, sz;         ///< binned obstacles sorted by (layer, cell), SoA
+};
+
+RaySplit split_rays(const std::vector<Ray>& rays, double reach) {
+  RaySplit s;
+  s.fr.resize(rays.size());
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const Ray& r = rays[i];
+    if (!(r.d.z() >= kMinDz)) { s.odd.push_back(static_cast<std::uint32_t>(i)); continue; }
+    FrustumRay& f = s.fr[i];
+    f.a = r.p.x() / r.p.z();
+    f.b = r.p.y() / r.p.z();
+    f.lateral = reach / r.d.z() * (1.0 + 1e-9);
+    f.z_end = r.p.z() + reach;
+    s.regular.push_back(static_cast<std::uint32_t>(i));
+    s.amin = std::min(s.amin, f.a); s.amax = std::max(s.amax, f.a);
+    s.bmin = std::min(s.bmin, f.b); s.bmax = std::max(s.bmax, f.b);
+    s.lateral_max = std::max(s.lateral_max, f.lateral);
+    s.z_end_max = std::max(s.z_end_max, f.z_end);
+  }
+  return s;
+}
+
+/// Cull: keep obstacles within the rays' depth range whose same-depth lateral offset from some
+/// line of the rays' image bounding box is within lateral_max. x - a z is linear in a, so its
+/// range over [amin, amax] is spanned by the two ends (valid for any sign of z). The same pass
+/// counts the valid obstacles (*m) and compacts the kept ones per block; returns them ascending.
+std::vector<std::uint32_t> cull_obstacles(const Points& obs, const RaySplit& s, double reach, const Kernels& kern,
+                                          int threads, std::size_t* m) {
+  const long mo = static_cast<long>(obs.size());
+  constexpr long kBlock = 2048;
+  const long blocks = (mo + kBlock - 1) / kBlock;
+  std::vector<std::vector<std::uint32_t>> kept_in(static_cast<std::size_t>(blocks));
+  std::vector<long> valid_in(static_cast<std::size_t>(blocks), 0);
+  parallel_chunks(blocks, 1, threads, [&](long q0, long q1) {
+    std::int64_t flag[kBlock];
+    for (long q = q0; q < q1; ++q) {
+      const long j0 = q * kBlock, len = std::min(kBlock, mo - j0);
+      valid_in[static_cast<std::size_t>(q)] = kern.cull(obs[static_cast<std::size_t>(j0)].data(), len, s.amin, s.amax,
+                                                        s.bmin, s.bmax, s.lateral_max, -reach, s.z_end_max, flag);
+      compact_flags(flag, len, static_cast<std::uint32_t>(j0), kept_in[static_cast<std::size_t>(q)]);
+    }
+  });
+  long valid = 0;
+  for (long v : valid_in) valid += v;
+  *m = static_cast<std::size_t>(valid);
+  std::vector<std::uint32_t> kept;
+  for (const auto& k : kept_in) kept.insert(kept.end(), k.begin(), k.end());  // ascending j
+  return kept;
+}
+
+/// Depth layers [Z_k, Z_k+1), Z_k = z_min gamma^k, up to the deepest ray end, each with a grid
+/// over the image plane whose cell is kCellOverWindow of the layer's widest window.
+std::vector<Layer> make_layers(const RaySplit& s, double z_min, std::size_t* total_cells) {
+  const double span = std::max(s.z_end_max / z_min, 1.0 + 1e-12);
+  double gamma = kGamma;
+  if (std::log(span) / std::log(gamma) > kMaxLayers - 1) gamma = std::exp(std::log(span) / (kMaxLayers - 1));
+  const int nl = std::min(kMaxLayers, static_cast<int>(std::floor(std::log(span) / std::log(gamma))) + 1);
+  std::vector<Layer> layers(static_cast<std::size_t>(nl));
+  *total_cells = 0;
+  for (int k = 0; k < nl; ++k) {
+    Layer& L = layers[static_cast<std::size_t>(k)];
+    L.z_lo = z_min * std::pow(gamma, k);
+    if (k == 0) L.z_lo = z_min;
+    const double w = s.lateral_max / L.z_lo * (1.0 + 1e-7) + 1e-12;  // widest image window in this layer
+    L.u0 = s.amin - w;
+    L.v0 = s.bmin - w;
+    const double width = (s.amax - s.amin) + 2.0 * w, height = (s.bmax - s.bmin) + 2.0 * w;
+    L.cell = kCellOverWindow * w;
+    double cells = (width / L.cell + 1.0) * (height / L.cell + 1.0);
+    if (cells > static_cast<double>(kMaxCellsPerLayer)) L.cell *= std::sqrt(cells / kMaxCellsPerLayer);
+    L.inv_cell = 1.0 / L.cell;
+    L.nx = static_cast<std::size_t>(width / L.cell) + 1;
+    L.ny = static_cast<std::size_t>(height / L.cell) + 1;
+    L.base = *total_cells;
+    *total_cells += L.nx * L.ny;
+  }
+  return layers;
+}
+
+/// Sorts the kept obstacles into the near list and the (layer, cell) bins.
+Bins bin_obstacles(const Points& obs, const std::vector<std::uint32_t>& kept, const RaySplit& s) {
+  Bins bins;
+  std::vector<std::uint32_t> binned;
+  double z_min = std::numeric_limits<double>::infinity();
+  for (std::uint32_t j : kept) {
+    if (obs[j].z() < kNearZ) { bins.near.push_back(j); continue; }
+    binned.push_back(j);
+    z_min = std::min(z_min, obs[j].z());
+  }
+  if (binned.empty()) return bins;
+  std::size_t total_cells = 0;
+  bins.layers = make_layers(s, z_min, &total_cells);
+  const std::vector<Layer>& layers = bins.layers;
+  // The layer of depth z: the last whose Z_k <= z (layer 0 below Z_0). A search over the few
+  // ascending Z_k, not a log per obstacle (that log was 40 us of the 5x frame's serial time).
+  std::vector<double> z_los(layers.size());
+  for (std::size_t k = 0; k < layers.size(); ++k) z_los[k] = layers[k].z_lo;
+  auto layer_of = [&](double z) {
+    return static_cast<std::size_t>(std::upper_bound(z_los.begin() + 1, z_los.end(), z) - z_los.begin()) - 1;
+  };
+  auto clamp_index = [](double t, std::size_t n) -> std::size_t {
+    if (!(t > 0.0)) return 0;
+    if (t >= static_cast<double>(n - 1)) return n - 1;
+    return static_cast<std::size_t>(t);
+  };
+  std::vector<std::uint32_t> cell_of(binned.size());
+  std::vector<std::uint32_t>& cell_start = bins.cell_start;
+  cell_start.assign(total_cells + 1, 0);
+  for (std::size_t q = 0; q < binned.size(); ++q) {
+    const Eigen::Vector3d& p = obs[binned[q]];
+    const Layer& L = layers[layer_of(p.z())];
+    const double u = p.x() / p.z(), v = p.y() / p.z();
+    const std::size_t cx = clamp_index(std::floor((u - L.u0) * L.inv_cell), L.nx);
+    const std::size_t cy = clamp_index(std::floor((v - L.v0) * L.inv_cell), L.ny);
+    cell_of[q] = static_cast<std::uint32_t>(L.base + cy * L.nx + cx);
+    ++cell_start[cell_of[q] + 1];
+  }
+  for (std::size_t c = 0; c < total_cells; ++c) cell_start[c + 1] += cell_start[c];
+  std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
+  // kChunk zeros after the last obstacle: pretest() reads up to kChunk - 1 lanes past a run.
+  bins.sx.assign(binned.size() + kChunk, 0.0); bins.sy.assign(binned.size() + kChunk, 0.0); bins.sz.assign(binned.size() + kChunk, 0.0);
+  for (std::size_t q = 0; q < binned.size(); ++q) {  // stable: ascending j within a cell
+    const std::uint32_t at = fill[cell_of[q]]++;
+    const Eigen::Vector3d& p = obs[binned[q]];
+    bins.sx[at] = p.x(); bins.sy[at] = p.y(); bins.sz[at] = p.z();
+  }
+  return bins;
+}
+
+/// The runs [b, e) of binned obstacles a regular ray's windows meet, layer by layer in front of
+/// p_i. An obstacle's cell is floor((u - u0) inv_cell), monotonic in u, so every obstacle whose u
+/// lies in the window's [a - w, a + w] is in the rows' ranges.
+void collect_runs(const FrustumRay& f, const Bins& bins, Batch& buf) {
+  buf.runs.clear();
+  for (const Layer& L : bins.layers) {
+    if (L.z_lo >= f.z_end) break;  // this layer and the deeper ones lie beyond p_i
+    const double w = f.lateral / L.z_lo * (1.0 + 1e-7) + 1e-12;  // image window, layer depth >= Z_k
+    const double ic = L.inv_cell;
+    const double gx0 = std::floor((f.a - w - L.u0) * ic), gx1 = std::floor((f.a + w - L.u0) * ic);
+    const double gy0 = std::floor((f.b - w - L.v0) * ic), gy1 = std::floor((f.b + w - L.v0) * ic);
+    if (gx1 < 0.0 || gy1 < 0.0 || gx0 > double(L.nx - 1) || gy0 > double(L.ny - 1)) continue;
+    const double cx0 = std::max(gx0, 0.0), cx1 = std::min(gx1, double(L.nx - 1));
+    const std::size_t cy0 = static_cast<std::size_t>(std::max(gy0, 0.0));
+    const std::size_t cy1 = static_cast<std::size_t>(std::min(gy1, double(L.ny - 1)));
+    for (std::size_t cy = cy0; cy <= cy1; ++cy) {
+      // The window is a disc of radius w about (a, b) (the lateral offset bound is Euclidean):
+      // in this row, only the columns within sqrt(w^2 - dy^2) of a, dy the row's nearest offset.
+      const double y_lo = L.v0 + static_cast<double>(cy) * L.cell, y_hi = y_lo + L.cell;
+      const double dy = std::max({0.0, y_lo - f.b, f.b - y_hi});
+      const double half = std::sqrt(std::max(0.0, w * w - dy * dy));
+      const double rx0 = std::max(cx0, std::floor((f.a - half - L.u0) * ic));
+      const double rx1 = std::min(cx1, std::floor((f.a + half - L.u0) * ic));
+      if (rx0 > rx1) continue;
+      const std::size_t row = L.base + cy * L.nx;
+      const std::uint32_t b = bins.cell_start[row + static_cast<std::size_t>(rx0)];
+      const std::uint32_t e = bins.cell_start[row + static_cast<std::size_t>(rx1) + 1];
+      if (e > b) buf.runs.emplace_back(b, e);
+    }
+  }
+}
+
 }  // namespace
 
 const Kernels kBaselineKernels{SimdPath::baseline, nullptr, weights_baseline, cull_baseline, count_valid_baseline};
@@ -181,177 +358,32 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
     return done();
   }
   const double reach = reach_distance(params);
-
-  // Rays in front of the camera use the bins; the rest ("odd" rays) are tested against everything.
-  std::vector<std::uint32_t> regular, odd;
-  std::vector<FrustumRay> fr(rays.size());
-  double amin = std::numeric_limits<double>::infinity(), amax = -amin, bmin = amin, bmax = -amin;
-  double lateral_max = 0.0, z_end_max = -std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < rays.size(); ++i) {
-    const Ray& r = rays[i];
-    if (!(r.d.z() >= kMinDz)) { odd.push_back(static_cast<std::uint32_t>(i)); continue; }
-    FrustumRay& f = fr[i];
-    f.a = r.p.x() / r.p.z();
-    f.b = r.p.y() / r.p.z();
-    f.lateral = reach / r.d.z() * (1.0 + 1e-9);
-    f.z_end = r.p.z() + reach;
-    regular.push_back(static_cast<std::uint32_t>(i));
-    amin = std::min(amin, f.a); amax = std::max(amax, f.a);
-    bmin = std::min(bmin, f.b); bmax = std::max(bmax, f.b);
-    lateral_max = std::max(lateral_max, f.lateral);
-    z_end_max = std::max(z_end_max, f.z_end);
-  }
-
-  // Cull: keep obstacles within the rays' depth range whose same-depth lateral offset from some
-  // line of the rays' image bounding box is within lateral_max. x - a z is linear in a, so its
-  // range over [amin, amax] is spanned by the two ends (valid for any sign of z).
-  // The same pass counts the valid obstacles (m) and compacts the kept ones per block.
+  const RaySplit split = split_rays(rays, reach);
   std::vector<std::uint32_t> kept;
-  if (regular.empty()) {
-    m = count_valid(obs, kern);
-  } else {
-    const long mo = static_cast<long>(obs.size());
-    constexpr long kBlock = 2048;
-    const long blocks = (mo + kBlock - 1) / kBlock;
-    std::vector<std::vector<std::uint32_t>> kept_in(static_cast<std::size_t>(blocks));
-    std::vector<long> valid_in(static_cast<std::size_t>(blocks), 0);
-    parallel_chunks(blocks, 1, threads, [&](long q0, long q1) {
-      std::int64_t flag[kBlock];
-      for (long q = q0; q < q1; ++q) {
-        const long j0 = q * kBlock, len = std::min(kBlock, mo - j0);
-        valid_in[static_cast<std::size_t>(q)] = kern.cull(obs[static_cast<std::size_t>(j0)].data(), len, amin, amax,
-                                                          bmin, bmax, lateral_max, -reach, z_end_max, flag);
-        compact_flags(flag, len, static_cast<std::uint32_t>(j0), kept_in[static_cast<std::size_t>(q)]);
-      }
-    });
-    long valid = 0;
-    for (long v : valid_in) valid += v;
-    m = static_cast<std::size_t>(valid);
-    for (const auto& k : kept_in) kept.insert(kept.end(), k.begin(), k.end());  // ascending j
-  }
+  if (split.regular.empty()) m = count_valid(obs, kern);
+  else kept = cull_obstacles(obs, split, reach, kern, threads, &m);
   if (m == 0) return done();
+  const Bins bins = bin_obstacles(obs, kept, split);
 
-  // Near obstacles (depth < kNearZ): no useful image window; every regular ray tests them.
-  std::vector<std::uint32_t> near, binned;
-  double z_min = std::numeric_limits<double>::infinity();
-  for (std::uint32_t j : kept) {
-    if (obs[j].z() < kNearZ) { near.push_back(j); continue; }
-    binned.push_back(j);
-    z_min = std::min(z_min, obs[j].z());
-  }
-
-  // Depth layers [Z_k, Z_k+1), Z_k = z_min gamma^k, up to the deepest ray end.
-  std::vector<Layer> layers;
-  std::vector<std::uint32_t> cell_start;  // prefix sums over all layers' cells
-  std::vector<double> sx, sy, sz;         // binned obstacles sorted by (layer, cell), SoA
-  if (!binned.empty()) {
-    const double span = std::max(z_end_max / z_min, 1.0 + 1e-12);
-    double gamma = kGamma;
-    if (std::log(span) / std::log(gamma) > kMaxLayers - 1) gamma = std::exp(std::log(span) / (kMaxLayers - 1));
-    const int nl = std::min(kMaxLayers, static_cast<int>(std::floor(std::log(span) / std::log(gamma))) + 1);
-    layers.resize(nl);
-    std::size_t total_cells = 0;
-    for (int k = 0; k < nl; ++k) {
-      Layer& L = layers[k];
-      L.z_lo = z_min * std::pow(gamma, k);
-      if (k == 0) L.z_lo = z_min;
-      const double w = lateral_max / L.z_lo * (1.0 + 1e-7) + 1e-12;  // widest image window in this layer
-      L.u0 = amin - w;
-      L.v0 = bmin - w;
-      const double width = (amax - amin) + 2.0 * w, height = (bmax - bmin) + 2.0 * w;
-      L.cell = kCellOverWindow * w;
-      double cells = (width / L.cell + 1.0) * (height / L.cell + 1.0);
-      if (cells > static_cast<double>(kMaxCellsPerLayer)) L.cell *= std::sqrt(cells / kMaxCellsPerLayer);
-      L.inv_cell = 1.0 / L.cell;
-      L.nx = static_cast<std::size_t>(width / L.cell) + 1;
-      L.ny = static_cast<std::size_t>(height / L.cell) + 1;
-      L.base = total_cells;
-      total_cells += L.nx * L.ny;
-    }
-    // The layer of depth z: the last whose Z_k <= z (layer 0 below Z_0). A search over the few
-    // ascending Z_k, not a log per obstacle (that log was 40 us of the 5x frame's serial time).
-    std::vector<double> z_los(static_cast<std::size_t>(nl));
-    for (int k = 0; k < nl; ++k) z_los[static_cast<std::size_t>(k)] = layers[static_cast<std::size_t>(k)].z_lo;
-    auto layer_of = [&](double z) {
-      return static_cast<int>(std::upper_bound(z_los.begin() + 1, z_los.end(), z) - z_los.begin()) - 1;
-    };
-    auto clamp_index = [](double t, std::size_t n) -> std::size_t {
-      if (!(t > 0.0)) return 0;
-      if (t >= static_cast<double>(n - 1)) return n - 1;
-      return static_cast<std::size_t>(t);
-    };
-    std::vector<std::uint32_t> cell_of(binned.size());
-    cell_start.assign(total_cells + 1, 0);
-    for (std::size_t q = 0; q < binned.size(); ++q) {
-      const Eigen::Vector3d& p = obs[binned[q]];
-      const Layer& L = layers[layer_of(p.z())];
-      const double u = p.x() / p.z(), v = p.y() / p.z();
-      const std::size_t cx = clamp_index(std::floor((u - L.u0) * L.inv_cell), L.nx);
-      const std::size_t cy = clamp_index(std::floor((v - L.v0) * L.inv_cell), L.ny);
-      cell_of[q] = static_cast<std::uint32_t>(L.base + cy * L.nx + cx);
-      ++cell_start[cell_of[q] + 1];
-    }
-    for (std::size_t c = 0; c < total_cells; ++c) cell_start[c + 1] += cell_start[c];
-    std::vector<std::uint32_t> fill(cell_start.begin(), cell_start.end() - 1);
-    // kChunk zeros after the last obstacle: pretest() reads up to kChunk - 1 lanes past a run.
-    sx.assign(binned.size() + kChunk, 0.0); sy.assign(binned.size() + kChunk, 0.0); sz.assign(binned.size() + kChunk, 0.0);
-    for (std::size_t q = 0; q < binned.size(); ++q) {  // stable: ascending j within a cell
-      const std::uint32_t at = fill[cell_of[q]]++;
-      const Eigen::Vector3d& p = obs[binned[q]];
-      sx[at] = p.x(); sy[at] = p.y(); sz[at] = p.z();
-    }
-  }
-
-  const long nr = static_cast<long>(regular.size());
+  const long nr = static_cast<long>(split.regular.size());
   const KernelConsts kc(params);
-  const long no = static_cast<long>(odd.size());
+  const long no = static_cast<long>(split.odd.size());
   std::atomic<std::size_t> tested_total{0};
   // The regular rays, then the odd ones, in chunks of 8 (see parallel_internal.hpp).
   parallel_chunks(nr + no, 8, threads, [&](long q0, long q1) {
     static thread_local Batch buf;  // the scratch of this thread, kept from call to call
     std::size_t tested = 0;
     for (long q = q0; q < std::min(q1, nr); ++q) {
-      const std::uint32_t i = regular[static_cast<std::size_t>(q)];
-      const Ray& r = rays[i];
-      const FrustumRay& f = fr[i];
-      FactoredAcc& a = facc[i];
-      // The ray's runs first (independent iterations, so the rows' sqrt and floors overlap), then
-      // the vector passes over them. An obstacle's cell is floor((u - u0) inv_cell), monotonic in
-      // u, so every obstacle whose u lies in the window's [a - w, a + w] is in the rows' ranges.
-      buf.runs.clear();
-      for (const Layer& L : layers) {
-        if (L.z_lo >= f.z_end) break;  // this layer and the deeper ones lie beyond p_i
-        const double w = f.lateral / L.z_lo * (1.0 + 1e-7) + 1e-12;  // image window, layer depth >= Z_k
-        const double ic = L.inv_cell;
-        const double gx0 = std::floor((f.a - w - L.u0) * ic), gx1 = std::floor((f.a + w - L.u0) * ic);
-        const double gy0 = std::floor((f.b - w - L.v0) * ic), gy1 = std::floor((f.b + w - L.v0) * ic);
-        if (gx1 < 0.0 || gy1 < 0.0 || gx0 > double(L.nx - 1) || gy0 > double(L.ny - 1)) continue;
-        const double cx0 = std::max(gx0, 0.0), cx1 = std::min(gx1, double(L.nx - 1));
-        const std::size_t cy0 = static_cast<std::size_t>(std::max(gy0, 0.0));
-        const std::size_t cy1 = static_cast<std::size_t>(std::min(gy1, double(L.ny - 1)));
-        for (std::size_t cy = cy0; cy <= cy1; ++cy) {
-          // The window is a disc of radius w about (a, b) (the lateral offset bound is Euclidean):
-          // in this row, only the columns within sqrt(w^2 - dy^2) of a, dy the row's nearest offset.
-          const double y_lo = L.v0 + static_cast<double>(cy) * L.cell, y_hi = y_lo + L.cell;
-          const double dy = std::max({0.0, y_lo - f.b, f.b - y_hi});
-          const double half = std::sqrt(std::max(0.0, w * w - dy * dy));
-          const double rx0 = std::max(cx0, std::floor((f.a - half - L.u0) * ic));
-          const double rx1 = std::min(cx1, std::floor((f.a + half - L.u0) * ic));
-          if (rx0 > rx1) continue;
-          const std::size_t row = L.base + cy * L.nx;
-          const std::uint32_t b = cell_start[row + static_cast<std::size_t>(rx0)];
-          const std::uint32_t e = cell_start[row + static_cast<std::size_t>(rx1) + 1];
-          if (e > b) buf.runs.emplace_back(b, e);
-        }
-      }
-      tested += evaluate(r, sx.data(), sy.data(), sz.data(), params, kc, kern, buf, a);
-      for (std::uint32_t j : near) {
+      const std::uint32_t i = split.regular[static_cast<std::size_t>(q)];
+      collect_runs(split.fr[i], bins, buf);  // the ray's runs, then the vector passes over them
+      tested += evaluate(rays[i], bins.sx.data(), bins.sy.data(), bins.sz.data(), params, kc, kern, buf, facc[i]);
+      for (std::uint32_t j : bins.near) {
         const Eigen::Vector3d& p_o = obs[j];
-        add_pair_fast(r, p_o.x(), p_o.y(), p_o.z(), params, kc, a);
+        add_pair_fast(rays[i], p_o.x(), p_o.y(), p_o.z(), params, kc, facc[i]);
       }
     }
     for (long q = std::max(q0, nr); q < q1; ++q) {
-      const std::uint32_t i = odd[static_cast<std::size_t>(q - nr)];
+      const std::uint32_t i = split.odd[static_cast<std::size_t>(q - nr)];
       for (const Eigen::Vector3d& p_o : obs)
         add_pair_fast(rays[i], p_o.x(), p_o.y(), p_o.z(), params, kc, facc[i]);
     }
@@ -359,8 +391,8 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
   });
   if (std::getenv("UNVEIL_PRUNE_STATS"))
     std::fprintf(stderr, "frustum: %zu rays (%zu odd), %zu obstacles kept of %zu (%zu near), %zu layers, %zu cells, %zu candidates tested\n",
-                 rays.size(), odd.size(), kept.size(), m, near.size(), layers.size(),
-                 cell_start.empty() ? std::size_t{0} : cell_start.size() - 1, tested_total.load());
+                 rays.size(), split.odd.size(), kept.size(), m, bins.near.size(), bins.layers.size(),
+                 bins.cell_start.empty() ? std::size_t{0} : bins.cell_start.size() - 1, tested_total.load());
   return done();
 }
 
