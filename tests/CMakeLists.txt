@@ -23,3 +23,23 @@ if(TARGET unveil_cli)
   add_test(NAME cli_version COMMAND unveil_cli --version)
   set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "^unveil ${UNVEIL_VERSION_REGEX}\n$")
 endif()
+
+# No function in lib/ and apps/ is longer than 100 lines (counted as clang-tidy's
+# readability-function-size counts them); the second and third tests prove the check can fail, on
+# a planted 101-line function beside one of exactly 100 lines.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  set(UNVEIL_FUNCTION_SIZE ${CMAKE_CURRENT_SOURCE_DIR}/check_function_size.py)
+  set(UNVEIL_FUNCTION_SIZE_FIXTURE ${CMAKE_CURRENT_SOURCE_DIR}/fixtures/function_size/too_long.cpp)
+  add_test(NAME function_size
+    COMMAND Python3::Interpreter ${UNVEIL_FUNCTION_SIZE} --max-lines 100
+            ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/apps)
+  add_test(NAME function_size_fails_on_fixture
+    COMMAND Python3::Interpreter ${UNVEIL_FUNCTION_SIZE} --max-lines 100 ${UNVEIL_FUNCTION_SIZE_FIXTURE})
+  set_tests_properties(function_size_fails_on_fixture PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME function_size_names_fixture
+    COMMAND Python3::Interpreter ${UNVEIL_FUNCTION_SIZE} --max-lines 100 ${UNVEIL_FUNCTION_SIZE_FIXTURE})
+  set_tests_properties(function_size_names_fixture PROPERTIES
+    PASS_REGULAR_EXPRESSION "too_long\\.cpp:14: 101 lines: too_long\n$"
+    FAIL_REGULAR_EXPRESSION "just_fits")
+endif()
