@@ -17,7 +17,6 @@ using unveil::Twist;
 using unveil::Ur5e;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 JointVector jv(double a, double b, double c, double d, double e, double f) {

@@ -11,7 +11,6 @@ using unveil::JointVector;
 using unveil::Ur5e;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 JointVector jv(double a, double b, double c, double d, double e, double f) {
   return (JointVector() << a, b, c, d, e, f).finished();

@@ -154,20 +154,21 @@ const Registrar reg(
       auto o = std::make_shared<Options>();
       const sim::RenderParams def;
       sub.add_option("--scene", o->scene_file, "scene YAML (default: the built-in scene = data/vine/scene.yaml)");
-      sub.add_option("--random-scene", o->random_seed, "a seeded random vine instead of --scene");
+      sub.add_option("--random-scene", o->random_seed, "a seeded random vine instead of --scene")->type_name("INT");
       sub.add_option("--pose", o->pose, "camera pose in the world X,Y,Z,RX,RY,RZ (translation [m], rotation vector [rad])");
       sub.add_option("--look-at", o->look_at, "camera eye EX,EY,EZ in the world (with --target; image down ~ world -z)");
       sub.add_option("--target", o->target, "point TX,TY,TZ the camera looks at (with --look-at)");
       sub.add_option("--time", o->time, "scene time for the wind [s]");
       sub.add_option("--noise", o->noise, "depth noise c: sigma = c z^2 [1/m], 0 = off (default " +
                                               CLI::detail::to_string(def.noise_c) + ")");
-      sub.add_option("--seed", o->seed, "noise seed (same seed, pose and time: the same frame)");
+      sub.add_option("--seed", o->seed, "noise seed (same seed, pose and time: the same frame)")->type_name("INT");
       sub.add_option("--invalid", o->invalid, "invalid pixels as zero (0,0,0; librealsense) or nan");
       sub.add_option("--intrinsics", o->intrinsics, "FX,FY,CX,CY,WIDTH,HEIGHT (default 910,910,640,360,1280,720)");
       sub.add_option("--range", o->range, "valid depth MIN,MAX [m] (default 0.1,3)");
       sub.add_option("--depth-unit", o->depth_unit, "depth quantization step [m] (default 0.001, the D435's Z16 unit; 0 = off)");
       sub.add_option("--every", o->every, "keep every N-th point of the organized frame (5 = the paper's undersampling); "
-                                          "stays organized (W/N x H) when N divides the width");
+                                          "stays organized (W/N x H) when N divides the width")
+          ->type_name("INT");
       sub.add_flag("--truth", o->truth, "add the label field: 1 on stalk pixels, 0 elsewhere");
       sub.add_flag("--ascii", o->ascii, "ascii PCD");
       sub.add_flag("--compressed", o->compressed, "binary_compressed PCD");

@@ -269,7 +269,7 @@ const Registrar reg("soak",
                       sub.add_option("--outage", o->outage,
                                      "FRACTION,SECONDS: the outage starts at FRACTION of each run and lasts SECONDS "
                                      "(default 0.45,1.5)");
-                      sub.add_option("--seed", o->seed, "scene seed of the first run; run k uses SEED + k (default 1)");
+                      sub.add_option("--seed", o->seed, "scene seed of the first run; run k uses SEED + k (default 1)")->type_name("INT");
                       sub.add_option("--latency", o->latency, "fixed v_c2 latency [ms] (default 50)");
                       sub.add_option("--start-distance", o->start_distance,
                                      "start each run this far [m] from the ROI centre, looking at it (default: the "

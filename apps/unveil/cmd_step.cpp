@@ -15,7 +15,6 @@
 namespace unveil::app {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 std::string list_text(const double* v, std::size_t n) {
   std::ostringstream os;

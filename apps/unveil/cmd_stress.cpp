@@ -38,7 +38,6 @@
 namespace unveil::app {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
@@ -506,17 +505,17 @@ const Registrar reg("stress",
                     "against the bounds of control/bounds.hpp, and the stepper at and around singularities",
                     [](CLI::App& sub) -> std::function<int()> {
                       auto o = std::make_shared<Options>();
-                      sub.add_option("--clouds", o->clouds, "random labeled clouds (default 1000000)");
-                      sub.add_option("--steps", o->steps, "stepper steps at and around singularities (default 200000)");
-                      sub.add_option("--seed", o->seed, "random seed (default 1)");
+                      sub.add_option("--clouds", o->clouds, "random labeled clouds (default 1000000)")->type_name("INT");
+                      sub.add_option("--steps", o->steps, "stepper steps at and around singularities (default 200000)")->type_name("INT");
+                      sub.add_option("--seed", o->seed, "random seed (default 1)")->type_name("INT");
                       sub.add_flag("--json", o->json, "only the JSON summary on stdout (no table, no progress)");
                       sub.add_option("--dump-cloud", o->dump, "print cloud I (its points, parameters, v_c2 by method) on stderr");
                       sub.add_option("--pruned-every", o->pruned_every,
                                      "run the pruned brute and frustum methods on every N-th cloud, 0: never (default "
-                                     "1; the brute-force law runs on every cloud)");
+                                     "1; the brute-force law runs on every cloud)")->type_name("INT");
                       sub.add_option("--kdtree-every", o->kdtree_every,
                                      "run the kdtree method (the slowest per cloud) on every N-th cloud, 0: never "
-                                     "(default 8)");
+                                     "(default 8)")->type_name("INT");
                       return [o] { return run(*o); };
                     });
 

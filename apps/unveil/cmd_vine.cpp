@@ -259,7 +259,7 @@ const Registrar reg(
     [](CLI::App& sub) -> std::function<int()> {
       auto o = std::make_shared<Options>();
       sub.add_option("--scene", o->scene_file, "scene YAML (default: the built-in scene, = data/vine/scene.yaml)");
-      sub.add_option("--random-scene", o->random_seed, "a seeded random vine scene instead");
+      sub.add_option("--random-scene", o->random_seed, "a seeded random vine scene instead")->type_name("INT");
       sub.add_option("--q0", o->q0, "start joints Q1,...,Q6 [rad] (default: IK to the scene's approach start)");
       sub.add_option("--base", o->base, "UR5e base in the world X,Y,Z,YAW [m, rad] (default 0.4,-0.6,0.75,pi/2)");
       sub.add_option("--duration", o->duration, "simulated time [s] (default 10)");
@@ -269,13 +269,13 @@ const Registrar reg(
                      "2 ms from the latest frame (default paper)");
       sub.add_option("--controller", o->controller, "persistent-unveil (the paper's structure with an OOI memory, a normalised v_c2, a stand-off and a search; docs/controller.md), paper (eq. (1)-(11) exactly: v_c1 + v_c2) or reach-only (v_c1 alone) (default persistent-unveil)");
       sub.add_option("--out", o->out, "record the run into DIR (frames/, frames.csv, joints.csv, twists.csv, summary.json, figures)");
-      sub.add_option("--frame-every", o->frame_every, "with --out: write every N-th frame's PCD (default 1)");
-      sub.add_option("--joints-every", o->joints_every, "with --out: joints/twists row every N cycles (default 1 = 2 ms)");
+      sub.add_option("--frame-every", o->frame_every, "with --out: write every N-th frame's PCD (default 1)")->type_name("INT");
+      sub.add_option("--joints-every", o->joints_every, "with --out: joints/twists row every N cycles (default 1 = 2 ms)")->type_name("INT");
       sub.add_option("--latency", o->latency,
                      "v_c2 latency [ms]: fixed, so that two runs give the same figures on any machine, or 'measured' "
                      "(each frame's pipeline wall time: the trajectory then depends on the machine's speed) (default 50)");
       sub.add_option("--noise", o->noise, "depth noise c of sigma = c z^2 [1/m] (default 0.0025)");
-      sub.add_option("--seed", o->seed, "noise seed of the first frame (frame k uses SEED + k) (default 0)");
+      sub.add_option("--seed", o->seed, "noise seed of the first frame (frame k uses SEED + k) (default 0)")->type_name("INT");
       sub.add_option("--render", o->render,
                      "columns: render only the pixels the 5x undersampling keeps (same rays); full: 1280x720 then "
                      "undersample (default columns)");

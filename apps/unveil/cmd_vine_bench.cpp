@@ -240,7 +240,7 @@ const Registrar reg(
     "rates with Wilson intervals, visible fractions, obstacle clearance; table or JSON on stdout",
     [](CLI::App& sub) -> std::function<int()> {
       auto o = std::make_shared<Options>();
-      sub.add_option("--scenes", o->scenes, "number of scenes N (required); scene k is random_scene(S + k)");
+      sub.add_option("--scenes", o->scenes, "number of scenes N (required); scene k is random_scene(S + k)")->type_name("INT");
       sub.add_option("--first", o->first, "first seed S (default 1000)");
       sub.add_option("--controller", o->controller,
                      std::string("persistent-unveil (the paper's structure with an OOI memory, a normalised v_c2, a stand-off and a search; docs/controller.md), paper (eq. (1)-(11) exactly: v_c1 + v_c2) or reach-only (v_c1 alone) (default ") + kDefaultBenchController + ")");
@@ -248,7 +248,7 @@ const Registrar reg(
                      "fixed v_c2 latency [ms], so that the figures do not depend on the machine's speed, or "
                      "'measured' (the pipeline's wall time) (default 50)");
       sub.add_option("--duration", o->duration, "simulated time per scene [s] (default 10)");
-      sub.add_option("--jobs", o->jobs, "scenes run in parallel, one pipeline thread each (results do not depend on it) (default 1)");
+      sub.add_option("--jobs", o->jobs, "scenes run in parallel, one pipeline thread each (results do not depend on it) (default 1)")->type_name("INT");
       sub.add_option("--shard", o->shard,
                      "I/K: only the I-th (1-based) of K disjoint slices of the N scenes; shard 1 writes the CSV "
                      "headers, so the shards' CSVs concatenate to the whole run's");
@@ -266,6 +266,7 @@ const Registrar reg(
       sub.add_flag("--no-figures", o->no_figures, "with --out: no PNG figures");
       sub.add_flag("--force", o->force, "with --out: write into a non-empty directory");
       sub.add_flag("--quiet", o->quiet, "no progress on stderr");
+      sub.get_option("--first")->type_name("INT");  // a seed, parsed from text like the counts
       sub.footer(
           "Per scene: final visible fraction = full-resolution truth at the end; detected = the pipeline found a stalk "
           "point in some frame; unveiled = final >= 0.9; lost = detected and final < 0.05; settled = camera speed "

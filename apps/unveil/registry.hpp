@@ -1,5 +1,6 @@
-// Each subcommand registers itself from its own file (see UNVEIL_SUBCOMMAND below), so adding
-// one never touches main.cpp.
+// Each subcommand registers itself from its own file with a namespace-scope Registrar (below),
+// e.g. `const Registrar reg("crop", "help", [](CLI::App& sub) { ...; return [o] { return run(*o); }; });`
+// in an anonymous namespace, so adding one never touches main.cpp.
 #pragma once
 #include <CLI/CLI.hpp>
 #include <functional>

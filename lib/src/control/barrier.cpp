@@ -5,22 +5,12 @@
 
 namespace unveil {
 
-namespace {
-// |x| without underflow or overflow of the squared norm (tiny or huge coordinates); the fast
-// path is the plain norm.
-double safe_norm(const Eigen::Vector3d& x) {
-  const double n = x.norm();
-  return (n > 0.0 && std::isfinite(n)) ? n : x.stableNorm();
-}
-
-}  // namespace
-
 double ray_projection_distance(const Eigen::Vector3d& p_i, const Eigen::Vector3d& p_o) {
-  return p_i.dot(p_o) / safe_norm(p_i);
+  return p_i.dot(p_o) / safe_norm3(p_i);
 }
 
 Eigen::Vector3d nearest_ray_point(const Eigen::Vector3d& p_i, const Eigen::Vector3d& p_o) {
-  const double len = safe_norm(p_i);
+  const double len = safe_norm3(p_i);
   const double s = p_i.dot(p_o) / len;                // eq. (5): p_i' p_o / |p_i|
   if (s <= 0.0) return Eigen::Vector3d::Zero();       // behind the camera: p_hat = 0
   if (s >= len) return p_i;                           // beyond p_i: p_hat = p_i
@@ -53,12 +43,12 @@ Eigen::Vector3d fallback_normal(const Eigen::Vector3d& d) {
 PairTerms pair_terms(const Eigen::Vector3d& p_i, const Eigen::Vector3d& p_o, const ControlParams& params) {
   PairTerms t;
   if (!is_valid_point(p_i) || !is_valid_point(p_o)) return t;
-  const double len = safe_norm(p_i);
+  const double len = safe_norm3(p_i);
   const Eigen::Vector3d d = p_i / len;
   const double s = d.dot(p_o);
   t.p_hat = nearest_ray_point(p_i, p_o);                  // eq. (5)
   const Eigen::Vector3d diff = t.p_hat - p_o;
-  const double dist = safe_norm(diff);
+  const double dist = safe_norm3(diff);
   t.r_hat = dist - params.d_c;                            // r_hat = |p_hat - p_o| - d_c
   if (t.r_hat >= params.d_0) return t;                    // outside the influence: u = 0, eq. (7)
   const double r = std::max(t.r_hat, params.r_hat_min);   // clamp (see ControlParams::r_hat_min)

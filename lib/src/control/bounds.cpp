@@ -9,15 +9,8 @@
 namespace unveil {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 }  // namespace
-
-double safe_norm3(const Eigen::Vector3d& x) {
-  if (!x.allFinite()) return std::numeric_limits<double>::infinity();
-  const double n = x.norm();
-  return (n > 0.0 && std::isfinite(n)) ? n : x.stableNorm();
-}
 
 double pair_speed_bound(const ControlParams& p) {
   if (!p.validate().empty()) return std::numeric_limits<double>::quiet_NaN();

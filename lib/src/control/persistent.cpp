@@ -211,7 +211,7 @@ Eigen::Vector3d clearance_velocity(const Points& obstacles, double samples_per_s
   double near = std::numeric_limits<double>::infinity();
   const double zone = params.clearance_zone, span = params.clearance_zone - params.clearance;
   // A surface patch of this area at the clearance distance pushes at full speed.
-  const double full_area = 3.14159265358979323846 * params.clearance * params.clearance * 0.25;
+  const double full_area = kPi * params.clearance * params.clearance * 0.25;
   for (const Eigen::Vector3d& p : obstacles) {
     if (!is_valid_point(p)) continue;
     const double r = p.norm();
@@ -361,7 +361,7 @@ double visible_share(const Points& targets, const ObstacleMap& map, const Eigen:
                      double range, const PersistentParams& params) {
   if (targets.empty()) return 0.0;
   const Eigen::Vector3d axis = (look - eye).normalized();
-  const double cos_fov = std::cos(20.0 * 3.14159265358979323846 / 180.0);
+  const double cos_fov = std::cos(20.0 * kPi / 180.0);
   const double step = 0.8 * params.search_voxel;
   std::size_t seen = 0;
   for (const Eigen::Vector3d& q : targets) {
@@ -396,7 +396,7 @@ ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen:
     const double alpha = params.search_max_angle * ring / params.search_rings;
     const int around = ring == 0 ? 1 : 8;
     for (int k = 0; k < around; ++k) {
-      const double beta = 2.0 * 3.14159265358979323846 * k / around;
+      const double beta = 2.0 * kPi * k / around;
       const Eigen::Vector3d d = std::cos(alpha) * a0 + std::sin(alpha) * (std::cos(beta) * e1 + std::sin(beta) * e2);
       const Eigen::Vector3d eye = p_world_roi + rad * d;
       if (std::isfinite(map.nearest(eye, params.clearance))) continue;  // too near a leaf

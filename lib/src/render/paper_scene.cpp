@@ -9,7 +9,6 @@
 namespace unveil {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 double tan_half(double full_deg) {
   if (!(full_deg > 0.0)) return std::numeric_limits<double>::infinity();

@@ -15,8 +15,6 @@ namespace unveil::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 // SplitMix64: the same stream on every platform (std::uniform_real_distribution is not).
 class Rng {
  public:

@@ -5,7 +5,6 @@
 namespace unveil {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 // T_{i-1,i} = Rz(q) Tz(d) Tx(a) Rx(alpha), written out.
 Eigen::Isometry3d dh_transform(const DhRow& row, double q) {

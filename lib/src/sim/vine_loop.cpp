@@ -17,7 +17,6 @@
 namespace unveil::sim {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kVineLeverMin = 0.05;  // [m], see vine_control_params()
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }

@@ -83,7 +83,4 @@ struct CloudExtent {
 };
 CloudExtent cloud_extent(const Points& ooi, const Points& obstacles);
 
-/// |x| of a 3-vector without overflow or underflow of the squared norm; +inf if not finite.
-double safe_norm3(const Eigen::Vector3d& x);
-
 }  // namespace unveil

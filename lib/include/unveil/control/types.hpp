@@ -13,8 +13,15 @@ using Twist = Eigen::Matrix<double, 6, 1>;
 /// Points in the camera optical frame (z forward, x right, y down), metres.
 using Points = std::vector<Eigen::Vector3d>;
 
+/// pi, to double precision: the one definition every module uses (angles in radians throughout).
+constexpr double kPi = 3.14159265358979323846;
+
 /// Skew-symmetric matrix S(a), with S(a) b = a x b.
 Eigen::Matrix3d skew(const Eigen::Vector3d& a);
+
+/// |x| of a 3-vector without overflow or underflow of the squared norm (tiny or huge
+/// coordinates; the fast path is the plain norm); +inf if a coordinate is not finite.
+double safe_norm3(const Eigen::Vector3d& x);
 
 /// The largest |coordinate| [m] of a point the controller accepts: 1 km, far beyond any depth
 /// camera's range (a RealSense D435 measures to about 10 m). It makes every accepted point lie

@@ -20,10 +20,10 @@ enum class StalePolicy {
 
 struct StepperParams {
   /// Joint speed limit of every joint [rad/s]; UR5e: 180 deg/s on each joint.
-  JointVector max_joint_speed = JointVector::Constant(3.14159265358979323846);
+  JointVector max_joint_speed = JointVector::Constant(kPi);
   /// Hard position limits [rad]: UR5e +-360 deg, the elbow +-180 deg in practice.
-  JointVector q_min = (JointVector() << -2, -2, -1, -2, -2, -2).finished() * 3.14159265358979323846;
-  JointVector q_max = (JointVector() << 2, 2, 1, 2, 2, 2).finished() * 3.14159265358979323846;
+  JointVector q_min = (JointVector() << -2, -2, -1, -2, -2, -2).finished() * kPi;
+  JointVector q_max = (JointVector() << 2, 2, 1, 2, 2, 2).finished() * kPi;
   /// Motion stops this far inside each hard limit [rad] (about 1.1 deg).
   double limit_margin = 0.02;
   /// Damped least squares: below this smallest singular value of J_cam the arm counts as near a
