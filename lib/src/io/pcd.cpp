@@ -49,13 +49,57 @@ struct Header {
   std::size_t data_offset = 0;
 };
 
-// Our own reading of the header: every check PCL skips before it trusts the numbers.
-Header check_header(const std::string& bytes, const std::string& name) {
-  auto fail = [&](const std::string& what) -> Header { throw Error(name + ": not a valid PCD file: " + what); };
-  if (bytes.empty()) fail("the file is empty");
-  Header h;
+[[noreturn]] void fail_pcd(const std::string& name, const std::string& what) {
+  throw Error(name + ": not a valid PCD file: " + what);
+}
+
+// Which of the required header lines were seen.
+struct HeaderLinesSeen {
+  bool fields = false, size = false, type = false, width = false;
+};
+
+// One header line KEY VALUE... into h. True at the DATA line, which ends the header; `pos` is the
+// offset just after that line.
+bool read_header_line(const std::string& key, const std::vector<std::string>& rest, std::size_t pos, std::size_t n_bytes,
+                      Header& h, HeaderLinesSeen& seen, const std::string& name) {
+  if (key == "VERSION" || key == "VIEWPOINT") return false;
+  if (key == "FIELDS" || key == "COLUMNS") {
+    h.fields = rest; seen.fields = true;
+  } else if (key == "SIZE" || key == "COUNT") {
+    auto& dst = key == "SIZE" ? h.sizes : h.counts;
+    for (const auto& t : rest) {
+      std::uint64_t v = 0;
+      if (!parse_uint(t, v) || v == 0 || v > 1024) fail_pcd(name, key + " has a bad value '" + quote_for_message(t) + "'");
+      dst.push_back(v);
+    }
+    if (key == "SIZE") seen.size = true;
+  } else if (key == "TYPE") {
+    for (const auto& t : rest) {
+      if (t.size() != 1 || (t[0] != 'F' && t[0] != 'I' && t[0] != 'U')) fail_pcd(name, "TYPE has a bad value '" + quote_for_message(t) + "'");
+      h.types.push_back(t[0]);
+    }
+    seen.type = true;
+  } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
+    std::uint64_t v = 0;
+    if (rest.size() != 1 || !parse_uint(rest[0], v)) fail_pcd(name, key + " is not a non-negative integer");
+    if (key == "WIDTH") { h.width = v; seen.width = true; }
+    if (key == "HEIGHT") h.height = v;
+    if (key == "POINTS") { h.points = v; h.has_points = true; }
+  } else if (key == "DATA") {
+    if (rest.size() != 1) fail_pcd(name, "DATA needs one of ascii, binary, binary_compressed");
+    h.data = rest[0];
+    h.data_offset = std::min(pos, n_bytes);
+    return true;
+  } else {
+    fail_pcd(name, "unknown header line '" + quote_for_message(key) + "'");
+  }
+  return false;
+}
+
+// The header's lines up to DATA (at most 64) into h: text only, every key known.
+HeaderLinesSeen read_header_lines(const std::string& bytes, Header& h, const std::string& name) {
+  HeaderLinesSeen seen;
   std::size_t pos = 0;
-  bool have_fields = false, have_size = false, have_type = false, have_width = false;
   for (int line_no = 0; pos < bytes.size() && line_no < 64; ++line_no) {
     std::size_t eol = bytes.find('\n', pos);
     if (eol == std::string::npos) eol = bytes.size();
@@ -64,92 +108,79 @@ Header check_header(const std::string& bytes, const std::string& name) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     for (char c : line)
       if (static_cast<unsigned char>(c) < 9 || (static_cast<unsigned char>(c) > 13 && static_cast<unsigned char>(c) < 32))
-        fail("binary bytes in the header");
+        fail_pcd(name, "binary bytes in the header");
     if (line.empty() || line[0] == '#') continue;
     const auto tok = split_ws(line);
     if (tok.empty()) continue;
-    const std::string& key = tok[0];
     const std::vector<std::string> rest(tok.begin() + 1, tok.end());
-    if (key == "VERSION" || key == "VIEWPOINT") continue;
-    if (key == "FIELDS" || key == "COLUMNS") {
-      h.fields = rest; have_fields = true;
-    } else if (key == "SIZE" || key == "COUNT") {
-      auto& dst = key == "SIZE" ? h.sizes : h.counts;
-      for (const auto& t : rest) {
-        std::uint64_t v = 0;
-        if (!parse_uint(t, v) || v == 0 || v > 1024) fail(key + " has a bad value '" + quote_for_message(t) + "'");
-        dst.push_back(v);
-      }
-      if (key == "SIZE") have_size = true;
-    } else if (key == "TYPE") {
-      for (const auto& t : rest) {
-        if (t.size() != 1 || (t[0] != 'F' && t[0] != 'I' && t[0] != 'U')) fail("TYPE has a bad value '" + quote_for_message(t) + "'");
-        h.types.push_back(t[0]);
-      }
-      have_type = true;
-    } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
-      std::uint64_t v = 0;
-      if (rest.size() != 1 || !parse_uint(rest[0], v)) fail(key + " is not a non-negative integer");
-      if (key == "WIDTH") { h.width = v; have_width = true; }
-      if (key == "HEIGHT") h.height = v;
-      if (key == "POINTS") { h.points = v; h.has_points = true; }
-    } else if (key == "DATA") {
-      if (rest.size() != 1) fail("DATA needs one of ascii, binary, binary_compressed");
-      h.data = rest[0];
-      h.data_offset = std::min(pos, bytes.size());
-      break;
-    } else {
-      fail("unknown header line '" + quote_for_message(key) + "'");
-    }
+    if (read_header_line(tok[0], rest, pos, bytes.size(), h, seen, name)) break;
   }
-  if (h.data.empty()) fail("no DATA line");
+  return seen;
+}
+
+// The header's lines agree with each other: FIELDS, SIZE, TYPE and COUNT, WIDTH x HEIGHT = POINTS.
+void check_header_layout(Header& h, const HeaderLinesSeen& seen, const std::string& name) {
+  if (h.data.empty()) fail_pcd(name, "no DATA line");
   if (h.data != "ascii" && h.data != "binary" && h.data != "binary_compressed")
-    fail("DATA '" + quote_for_message(h.data) + "' is not ascii, binary or binary_compressed");
-  if (!have_fields || h.fields.empty()) fail("no FIELDS line");
-  if (h.fields.size() > 1024) fail("more than 1024 FIELDS");
-  if (!have_size || !have_type) fail("no SIZE or TYPE line");
-  if (!have_width) fail("no WIDTH line");
+    fail_pcd(name, "DATA '" + quote_for_message(h.data) + "' is not ascii, binary or binary_compressed");
+  if (!seen.fields || h.fields.empty()) fail_pcd(name, "no FIELDS line");
+  if (h.fields.size() > 1024) fail_pcd(name, "more than 1024 FIELDS");
+  if (!seen.size || !seen.type) fail_pcd(name, "no SIZE or TYPE line");
+  if (!seen.width) fail_pcd(name, "no WIDTH line");
   const std::size_t nf = h.fields.size();
   if (h.counts.empty()) h.counts.assign(nf, 1);
   if (h.sizes.size() != nf || h.types.size() != nf || h.counts.size() != nf)
-    fail("FIELDS, SIZE, TYPE and COUNT have different lengths");
+    fail_pcd(name, "FIELDS, SIZE, TYPE and COUNT have different lengths");
   for (std::size_t i = 0; i < nf; ++i) {
     const auto s = h.sizes[i];
     const bool ok = (h.types[i] == 'F' && (s == 4 || s == 8)) || (h.types[i] != 'F' && (s == 1 || s == 2 || s == 4 || s == 8));
-    if (!ok) fail("field '" + quote_for_message(h.fields[i]) + "' has an unsupported TYPE/SIZE pair");
+    if (!ok) fail_pcd(name, "field '" + quote_for_message(h.fields[i]) + "' has an unsupported TYPE/SIZE pair");
   }
-  if (h.height == 0 && h.width != 0) fail("HEIGHT is 0");
+  if (h.height == 0 && h.width != 0) fail_pcd(name, "HEIGHT is 0");
   if (h.width > 100000000 || h.height > 100000000 || h.width * h.height > 200000000ULL)
-    fail("WIDTH x HEIGHT is too large");
-  if (!h.has_points) fail("no POINTS line");  // PCL's reader requires it
-  if (h.points != h.width * h.height) fail("POINTS differs from WIDTH x HEIGHT");
+    fail_pcd(name, "WIDTH x HEIGHT is too large");
+  if (!h.has_points) fail_pcd(name, "no POINTS line");  // PCL's reader requires it
+  if (h.points != h.width * h.height) fail_pcd(name, "POINTS differs from WIDTH x HEIGHT");
+}
+
+// The body after DATA can hold the points the header claims.
+void check_header_body(const Header& h, const std::string& bytes, const std::string& name) {
   std::uint64_t point_step = 0, elements = 0;
-  for (std::size_t i = 0; i < nf; ++i) {
+  for (std::size_t i = 0; i < h.fields.size(); ++i) {
     point_step += h.sizes[i] * h.counts[i];
     elements += h.counts[i];
   }
-  if (point_step > (1u << 20)) fail("a point is larger than 1 MiB");
+  if (point_step > (1u << 20)) fail_pcd(name, "a point is larger than 1 MiB");
   const std::uint64_t body = bytes.size() - h.data_offset;
   const std::uint64_t need = point_step * h.points;
   // ascii: every value is at least one character and one separator. PCL allocates the whole cloud
   // from the header before it reads a value, so a tiny file must not claim a huge cloud.
   if (h.data == "ascii" && h.points > 0 && body + 1 < 2 * elements * h.points)
-    fail("truncated ascii data (" + std::to_string(body) + " bytes cannot hold " + std::to_string(h.points) + " points)");
+    fail_pcd(name, "truncated ascii data (" + std::to_string(body) + " bytes cannot hold " + std::to_string(h.points) + " points)");
   // A cut in the middle of the last number would silently change its value: PCL's writer ends
   // every point with a newline, so a body that does not is taken as truncated.
   if (h.data == "ascii" && h.points > 0 && bytes.back() != '\n' && bytes.back() != '\r')
-    fail("truncated ascii data (no newline after the last point)");
+    fail_pcd(name, "truncated ascii data (no newline after the last point)");
   if (h.data == "binary" && body < need)
-    fail("truncated binary data (" + std::to_string(body) + " of " + std::to_string(need) + " bytes)");
+    fail_pcd(name, "truncated binary data (" + std::to_string(body) + " of " + std::to_string(need) + " bytes)");
   if (h.data == "binary_compressed" && h.points > 0) {
-    if (body < 8) fail("truncated binary_compressed data (no size words)");
+    if (body < 8) fail_pcd(name, "truncated binary_compressed data (no size words)");
     std::uint32_t sizes[2];
     std::memcpy(sizes, bytes.data() + h.data_offset, 8);
-    if (sizes[0] > body - 8) fail("truncated binary_compressed data");
-    if (sizes[1] != need) fail("binary_compressed data decompresses to the wrong size");
+    if (sizes[0] > body - 8) fail_pcd(name, "truncated binary_compressed data");
+    if (sizes[1] != need) fail_pcd(name, "binary_compressed data decompresses to the wrong size");
     // LZF expands at most ~132x; anything claiming more is corrupt.
-    if (static_cast<std::uint64_t>(sizes[1]) > 200ULL * sizes[0] + 1024) fail("corrupt binary_compressed sizes");
+    if (static_cast<std::uint64_t>(sizes[1]) > 200ULL * sizes[0] + 1024) fail_pcd(name, "corrupt binary_compressed sizes");
   }
+}
+
+// Our own reading of the header: every check PCL skips before it trusts the numbers.
+Header check_header(const std::string& bytes, const std::string& name) {
+  if (bytes.empty()) fail_pcd(name, "the file is empty");
+  Header h;
+  const HeaderLinesSeen seen = read_header_lines(bytes, h, name);
+  check_header_layout(h, seen, name);
+  check_header_body(h, bytes, name);
   return h;
 }
 
