@@ -111,152 +111,218 @@ struct OutageWatch : sim::VineLoopObserver {
   }
 };
 
-int run(const Options& o) {
-  const double minutes = parse_number(o.minutes, "--minutes");
-  const double run_s = parse_number(o.run_seconds, "--run-seconds");
-  if (!(minutes > 0.0) || minutes > 1e4) throw Error("--minutes: must be positive");
-  if (!(run_s >= 1.0) || run_s > 3600.0) throw Error("--run-seconds: must be between 1 and 3600");
+/// The soak's parameters, parsed and checked.
+struct SoakPlan {
+  double minutes = 0.0, run_s = 0.0;
+  double frac = 0.0, len = 0.0;  ///< the outage starts at frac of each run and lasts len [s]
+  std::uint64_t seed = 0;
+  double latency_ms = 0.0;
+  double start_d = 0.0;  ///< 0: the scene's approach start
+  int runs = 0;
+};
+
+SoakPlan parse_plan(const Options& o) {
+  SoakPlan p;
+  p.minutes = parse_number(o.minutes, "--minutes");
+  p.run_s = parse_number(o.run_seconds, "--run-seconds");
+  if (!(p.minutes > 0.0) || p.minutes > 1e4) throw Error("--minutes: must be positive");
+  if (!(p.run_s >= 1.0) || p.run_s > 3600.0) throw Error("--run-seconds: must be between 1 and 3600");
   const auto ow = parse_number_list(o.outage, 2, "--outage");
-  const double frac = ow[0], len = ow[1];
-  if (!(frac > 0.0 && frac < 1.0)) throw Error("--outage: the start fraction must be in (0, 1)");
-  if (!(len > 0.0) || frac * run_s + len >= run_s) throw Error("--outage: the outage must end before the run does");
+  p.frac = ow[0];
+  p.len = ow[1];
+  if (!(p.frac > 0.0 && p.frac < 1.0)) throw Error("--outage: the start fraction must be in (0, 1)");
+  if (!(p.len > 0.0) || p.frac * p.run_s + p.len >= p.run_s) throw Error("--outage: the outage must end before the run does");
   const double seed_d = parse_number(o.seed, "--seed");
   if (seed_d < 0 || seed_d != std::floor(seed_d)) throw Error("--seed: must be an integer >= 0");
-  const auto seed = static_cast<std::uint64_t>(seed_d);
-  const double latency_ms = parse_number(o.latency, "--latency");
-  double start_d = 0.0;
+  p.seed = static_cast<std::uint64_t>(seed_d);
+  p.latency_ms = parse_number(o.latency, "--latency");
   if (!o.start_distance.empty()) {
-    start_d = parse_number(o.start_distance, "--start-distance");
-    if (!(start_d > 0.0)) throw Error("--start-distance: must be positive");
+    p.start_d = parse_number(o.start_distance, "--start-distance");
+    if (!(p.start_d > 0.0)) throw Error("--start-distance: must be positive");
   }
-  const int runs = static_cast<int>(std::ceil(minutes * 60.0 / run_s - 1e-9));
+  p.runs = static_cast<int>(std::ceil(p.minutes * 60.0 / p.run_s - 1e-9));
+  return p;
+}
 
-  const auto w0 = std::chrono::steady_clock::now();
-  Memory after_first, end;
-  nlohmann::json per_run = nlohmann::json::array();
+/// Run k's scene: random_scene(seed + k), always with wind, optionally started nearer.
+sim::VineScene soak_scene(const SoakPlan& p, int k) {
+  sim::VineScene scene = sim::random_scene(p.seed + static_cast<std::uint64_t>(k));
+  if (!(scene.wind.amplitude > 0.0)) scene.wind.amplitude = 0.08;  // always with wind
+  if (p.start_d > 0.0) {  // start nearer, on the line from the ROI centre to the scene's start
+    const Eigen::Vector3d c = scene.roi_center_world();
+    Eigen::Vector3d eye = scene.approach_start.pose ? Eigen::Vector3d(scene.approach_start.pose->head<3>())
+                                                    : scene.approach_start.eye_world;
+    scene.approach_start.eye_world = c + (eye - c).normalized() * p.start_d;
+    scene.approach_start.target_world.reset();
+    scene.approach_start.pose.reset();
+  }
+  return scene;
+}
+
+/// Run k's loop: the fixed latency (the same run on a loaded machine) and the camera outage.
+sim::VineLoopConfig soak_config(const Options& o, const SoakPlan& p, int k) {
+  sim::VineLoopConfig cfg;
+  cfg.duration_s = p.run_s;
+  cfg.threads = o.threads;
+  cfg.latency_s = p.latency_ms / 1000.0;  // deterministic: the same run on a loaded machine
+  cfg.full_truth = false;
+  cfg.render.seed = p.seed + static_cast<std::uint64_t>(k) * 1000;
+  const double t0 = std::round(p.frac * p.run_s * 1000.0) / 1000.0;
+  cfg.camera_outages = {{t0, t0 + p.len}};
+  if (const std::string e = cfg.validate(); !e.empty()) throw Error("bad parameter: " + e);
+  return cfg;
+}
+
+OutageWatch outage_watch(const sim::VineLoopConfig& cfg) {
+  OutageWatch watch;
+  watch.t0 = cfg.camera_outages.front().first;
+  watch.t1 = cfg.camera_outages.front().second;
+  watch.timeout = cfg.loop.stepper.v_c2_timeout;
+  watch.dt = cfg.loop.robot_period;
+  watch.max_lin = cfg.v_c2_max_linear;
+  watch.max_ang = cfg.v_c2_max_angular;
+  return watch;
+}
+
+/// What one run showed.
+struct RunVerdict {
+  bool drop_obs = false;    ///< dropping v_c2 was observable: a non-zero v_c2 was in use as the outage began
+  bool dropped = false;     ///< v_c2 was 0 on every cycle after the timeout, counted as stale
+  bool resume_obs = false;  ///< the first v_c2 after the outage was non-zero
+  bool ok = false;
+};
+
+RunVerdict judge_run(const sim::VineSummary& s, const OutageWatch& watch) {
+  RunVerdict v;
+  v.drop_obs = watch.v_c2_before;
+  v.dropped = watch.cycles_after_timeout > 0 && watch.zero_after_timeout == watch.cycles_after_timeout &&
+              s.stale_cycles >= watch.cycles_after_timeout;
+  v.resume_obs = watch.resume_checked && watch.resume_v_c2.cwiseAbs().maxCoeff() > 0.0;
+  v.ok = s.limits_ok && watch.finite && watch.frames_in_outage == 0 && v.dropped &&
+         (!watch.resume_checked || watch.resumed) && s.frames_dropped > 0;
+  return v;
+}
+
+/// The sums over the runs.
+struct SoakTotals {
   bool ok = true;
   double simulated = 0.0;
-  long stale_total = 0, frames_total = 0, dropped_total = 0;
+  long stale = 0, frames = 0, dropped_frames = 0;
   int resumed_runs = 0, resume_observable = 0, dropped_runs = 0, drop_observable = 0, limit_failures = 0;
   double max_speed_ratio = 0.0, min_margin = 1e9;
-  for (int k = 0; k < runs; ++k) {
-    sim::VineScene scene = sim::random_scene(seed + static_cast<std::uint64_t>(k));
-    if (!(scene.wind.amplitude > 0.0)) scene.wind.amplitude = 0.08;  // always with wind
-    if (start_d > 0.0) {  // start nearer, on the line from the ROI centre to the scene's start
-      const Eigen::Vector3d c = scene.roi_center_world();
-      Eigen::Vector3d eye = scene.approach_start.pose ? Eigen::Vector3d(scene.approach_start.pose->head<3>())
-                                                      : scene.approach_start.eye_world;
-      scene.approach_start.eye_world = c + (eye - c).normalized() * start_d;
-      scene.approach_start.target_world.reset();
-      scene.approach_start.pose.reset();
-    }
-    sim::VineLoopConfig cfg;
-    cfg.duration_s = run_s;
-    cfg.threads = o.threads;
-    cfg.latency_s = latency_ms / 1000.0;  // deterministic: the same run on a loaded machine
-    cfg.full_truth = false;
-    cfg.render.seed = seed + static_cast<std::uint64_t>(k) * 1000;
-    const double t0 = std::round(frac * run_s * 1000.0) / 1000.0;
-    cfg.camera_outages = {{t0, t0 + len}};
-    if (const std::string e = cfg.validate(); !e.empty()) throw Error("bad parameter: " + e);
 
-    OutageWatch watch;
-    watch.t0 = t0;
-    watch.t1 = t0 + len;
-    watch.timeout = cfg.loop.stepper.v_c2_timeout;
-    watch.dt = cfg.loop.robot_period;
-    watch.max_lin = cfg.v_c2_max_linear;
-    watch.max_ang = cfg.v_c2_max_angular;
-    const sim::VineSummary s = sim::run_vine_loop(scene, cfg, &watch);
+  void add(const sim::VineSummary& s, const OutageWatch& watch, const RunVerdict& v) {
     simulated += s.duration_s;
-    if (k == 0) after_first = memory_now();
-
-    // Dropped: observable when a non-zero v_c2 was in use as the outage began.
-    const bool drop_obs = watch.v_c2_before;
-    const bool dropped = watch.cycles_after_timeout > 0 && watch.zero_after_timeout == watch.cycles_after_timeout &&
-                         s.stale_cycles >= watch.cycles_after_timeout;
-    const bool resume_obs = watch.resume_checked && watch.resume_v_c2.cwiseAbs().maxCoeff() > 0.0;
-    const bool run_ok = s.limits_ok && watch.finite && watch.frames_in_outage == 0 && dropped &&
-                        (!watch.resume_checked || watch.resumed) && s.frames_dropped > 0;
-    ok = ok && run_ok;
-    stale_total += s.stale_cycles;
-    frames_total += s.frames;
-    dropped_total += s.frames_dropped;
-    drop_observable += drop_obs ? 1 : 0;
-    dropped_runs += dropped ? 1 : 0;
-    resume_observable += resume_obs ? 1 : 0;
-    resumed_runs += (resume_obs && watch.resumed) ? 1 : 0;
+    ok = ok && v.ok;
+    stale += s.stale_cycles;
+    frames += s.frames;
+    dropped_frames += s.frames_dropped;
+    drop_observable += v.drop_obs ? 1 : 0;
+    dropped_runs += v.dropped ? 1 : 0;
+    resume_observable += v.resume_obs ? 1 : 0;
+    resumed_runs += (v.resume_obs && watch.resumed) ? 1 : 0;
     limit_failures += s.limits_ok ? 0 : 1;
     max_speed_ratio = std::max(max_speed_ratio, s.max_joint_speed_ratio);
     min_margin = std::min(min_margin, s.min_limit_margin_rad);
-    const Memory mnow = memory_now();
-    nlohmann::json r;
-    r["run"] = k;
-    r["scene_seed"] = seed + static_cast<std::uint64_t>(k);
-    r["outage"] = {t0, t0 + len};
-    r["frames"] = s.frames;
-    r["frames_dropped"] = s.frames_dropped;
-    r["stale_cycles"] = s.stale_cycles;
-    r["outage_cycles_after_timeout"] = watch.cycles_after_timeout;
-    r["outage_cycles_v_c2_zero"] = watch.zero_after_timeout;
-    r["outage_cycles_held_before_timeout"] = watch.held_before_timeout;
-    r["v_c2_in_use_at_outage"] = drop_obs;
-    r["dropped"] = dropped;
-    r["resume_v_c2_nonzero"] = resume_obs;
-    r["resumed"] = watch.resume_checked && watch.resumed;
-    r["cycles_v_c2_nonzero_after"] = watch.nonzero_after;
-    r["limits_ok"] = s.limits_ok;
-    r["max_joint_speed_ratio"] = s.max_joint_speed_ratio;
-    r["min_limit_margin_rad"] = s.min_limit_margin_rad;
-    r["visible_max"] = s.visible_max;
-    r["final_distance_m"] = s.final_distance_m;
-    r["wall_s"] = s.wall_s;
-    r["rss_kb"] = mnow.rss_kb;
-    r["ok"] = run_ok;
-    per_run.push_back(r);
-    if (!o.json)
-      std::fprintf(stderr,
-                   "unveil soak: run %d/%d scene %llu: %.0f s, %d frames (%d dropped), stale %ld, dropped %s, "
-                   "resumed %s, limits %s, RSS %ld kB, %.0f s wall\n",
-                   k + 1, runs, static_cast<unsigned long long>(seed + static_cast<std::uint64_t>(k)), s.duration_s,
-                   s.frames, s.frames_dropped, s.stale_cycles, dropped ? "yes" : "NO",
-                   !watch.resume_checked ? "n/a" : watch.resumed ? (resume_obs ? "yes" : "yes (v_c2 = 0)") : "NO",
-                   s.limits_ok ? "ok" : "EXCEEDED", mnow.rss_kb, s.wall_s);
   }
-  end = memory_now();
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+};
+
+nlohmann::json run_json(int k, const SoakPlan& p, const sim::VineSummary& s, const OutageWatch& watch,
+                        const RunVerdict& v, const Memory& mnow) {
+  nlohmann::json r;
+  r["run"] = k;
+  r["scene_seed"] = p.seed + static_cast<std::uint64_t>(k);
+  r["outage"] = {watch.t0, watch.t1};
+  r["frames"] = s.frames;
+  r["frames_dropped"] = s.frames_dropped;
+  r["stale_cycles"] = s.stale_cycles;
+  r["outage_cycles_after_timeout"] = watch.cycles_after_timeout;
+  r["outage_cycles_v_c2_zero"] = watch.zero_after_timeout;
+  r["outage_cycles_held_before_timeout"] = watch.held_before_timeout;
+  r["v_c2_in_use_at_outage"] = v.drop_obs;
+  r["dropped"] = v.dropped;
+  r["resume_v_c2_nonzero"] = v.resume_obs;
+  r["resumed"] = watch.resume_checked && watch.resumed;
+  r["cycles_v_c2_nonzero_after"] = watch.nonzero_after;
+  r["limits_ok"] = s.limits_ok;
+  r["max_joint_speed_ratio"] = s.max_joint_speed_ratio;
+  r["min_limit_margin_rad"] = s.min_limit_margin_rad;
+  r["visible_max"] = s.visible_max;
+  r["final_distance_m"] = s.final_distance_m;
+  r["wall_s"] = s.wall_s;
+  r["rss_kb"] = mnow.rss_kb;
+  r["ok"] = v.ok;
+  return r;
+}
+
+void print_run_line(int k, const SoakPlan& p, const sim::VineSummary& s, const OutageWatch& watch, const RunVerdict& v,
+                    const Memory& mnow) {
+  std::fprintf(stderr,
+               "unveil soak: run %d/%d scene %llu: %.0f s, %d frames (%d dropped), stale %ld, dropped %s, "
+               "resumed %s, limits %s, RSS %ld kB, %.0f s wall\n",
+               k + 1, p.runs, static_cast<unsigned long long>(p.seed + static_cast<std::uint64_t>(k)), s.duration_s,
+               s.frames, s.frames_dropped, s.stale_cycles, v.dropped ? "yes" : "NO",
+               !watch.resume_checked ? "n/a" : watch.resumed ? (v.resume_obs ? "yes" : "yes (v_c2 = 0)") : "NO",
+               s.limits_ok ? "ok" : "EXCEEDED", mnow.rss_kb, s.wall_s);
+}
+
+nlohmann::json soak_json(const SoakPlan& p, const SoakTotals& t, double wall, const Memory& after_first,
+                         const Memory& end, const nlohmann::json& per_run) {
   nlohmann::json j;
-  j["ok"] = ok;
-  j["runs"] = runs;
-  j["simulated_minutes"] = simulated / 60.0;
-  j["run_seconds"] = run_s;
-  j["outage_s"] = len;
+  j["ok"] = t.ok;
+  j["runs"] = p.runs;
+  j["simulated_minutes"] = t.simulated / 60.0;
+  j["run_seconds"] = p.run_s;
+  j["outage_s"] = p.len;
   j["wall_s"] = wall;
-  j["frames"] = frames_total;
-  j["frames_dropped"] = dropped_total;
-  j["stale_cycles"] = stale_total;
-  j["runs_dropped"] = dropped_runs;
-  j["runs_v_c2_in_use_at_outage"] = drop_observable;
-  j["runs_resumed_nonzero"] = resumed_runs;
-  j["runs_resume_nonzero_observable"] = resume_observable;
-  j["limit_failures"] = limit_failures;
-  j["max_joint_speed_ratio"] = max_speed_ratio;
-  j["min_limit_margin_rad"] = min_margin;
+  j["frames"] = t.frames;
+  j["frames_dropped"] = t.dropped_frames;
+  j["stale_cycles"] = t.stale;
+  j["runs_dropped"] = t.dropped_runs;
+  j["runs_v_c2_in_use_at_outage"] = t.drop_observable;
+  j["runs_resumed_nonzero"] = t.resumed_runs;
+  j["runs_resume_nonzero_observable"] = t.resume_observable;
+  j["limit_failures"] = t.limit_failures;
+  j["max_joint_speed_ratio"] = t.max_speed_ratio;
+  j["min_limit_margin_rad"] = t.min_margin;
   j["rss_kb_after_first_run"] = after_first.rss_kb;
   j["hwm_kb_after_first_run"] = after_first.hwm_kb;
   j["rss_kb_end"] = end.rss_kb;
   j["hwm_kb_end"] = end.hwm_kb;
   j["per_run"] = per_run;
+  return j;
+}
+
+int run(const Options& o) {
+  const SoakPlan p = parse_plan(o);
+  const auto w0 = std::chrono::steady_clock::now();
+  Memory after_first;
+  nlohmann::json per_run = nlohmann::json::array();
+  SoakTotals t;
+  for (int k = 0; k < p.runs; ++k) {
+    const sim::VineScene scene = soak_scene(p, k);
+    const sim::VineLoopConfig cfg = soak_config(o, p, k);
+    OutageWatch watch = outage_watch(cfg);
+    const sim::VineSummary s = sim::run_vine_loop(scene, cfg, &watch);
+    if (k == 0) after_first = memory_now();
+    const RunVerdict v = judge_run(s, watch);
+    t.add(s, watch, v);
+    const Memory mnow = memory_now();
+    per_run.push_back(run_json(k, p, s, watch, v, mnow));
+    if (!o.json) print_run_line(k, p, s, watch, v, mnow);
+  }
+  const Memory end = memory_now();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   if (!o.json)
     std::fprintf(stderr,
                  "unveil soak: %d runs, %.1f simulated minutes in %.0f s wall: %s; stale cycles %ld, v_c2 dropped in "
                  "%d/%d runs, resumed (non-zero) in %d/%d observable, limit failures %d (max speed ratio %.3f); "
                  "RSS %ld kB after run 1 -> %ld kB at the end (peak %ld -> %ld kB)\n",
-                 runs, simulated / 60.0, wall, ok ? "ok" : "FAILED", stale_total, dropped_runs, runs, resumed_runs,
-                 resume_observable, limit_failures, max_speed_ratio, after_first.rss_kb, end.rss_kb, after_first.hwm_kb,
-                 end.hwm_kb);
-  std::cout << j.dump() << std::endl;
-  return ok ? 0 : 1;
+                 p.runs, t.simulated / 60.0, wall, t.ok ? "ok" : "FAILED", t.stale, t.dropped_runs, p.runs,
+                 t.resumed_runs, t.resume_observable, t.limit_failures, t.max_speed_ratio, after_first.rss_kb,
+                 end.rss_kb, after_first.hwm_kb, end.hwm_kb);
+  std::cout << soak_json(p, t, wall, after_first, end, per_run).dump() << std::endl;
+  return t.ok ? 0 : 1;
 }
 
 const Registrar reg("soak",

@@ -105,17 +105,19 @@ struct Progress : sim::VineLoopObserver {
   }
 };
 
-int run(const Options& o) {
+/// The scene of --scene, --random-scene or the default, with --wind; `name` gets how the summary
+/// names it.
+sim::VineScene load_vine_scene(const Options& o, std::string* name) {
   if (!o.scene_file.empty() && !o.random_seed.empty()) throw Error("give --scene or --random-scene, not both");
   sim::VineScene scene;
-  std::string scene_name = "default";
+  *name = "default";
   if (!o.scene_file.empty()) {
     scene = sim::load_scene_yaml(o.scene_file);
-    scene_name = o.scene_file;
+    *name = o.scene_file;
   } else if (!o.random_seed.empty()) {
     const long s = parse_int(o.random_seed, "--random-scene", 0);
     scene = sim::random_scene(static_cast<std::uint64_t>(s));
-    scene_name = "random:" + std::to_string(s);
+    *name = "random:" + std::to_string(s);
   } else {
     scene = sim::default_scene();
   }
@@ -129,7 +131,11 @@ int run(const Options& o) {
     }
     if (const std::string e = scene.wind.validate(); !e.empty()) throw Error("--wind: " + e);
   }
+  return scene;
+}
 
+/// The loop's configuration from the flags, checked; a --roi-radius also sets the scene's.
+sim::VineLoopConfig loop_config(const Options& o, sim::VineScene& scene) {
   sim::VineLoopConfig cfg;
   cfg.duration_s = parse_number(o.duration, "--duration");
   cfg.rate = sim::parse_v2_rate(o.rate);
@@ -169,38 +175,88 @@ int run(const Options& o) {
     cfg.T_world_base = sim::base_from_xyz_yaw(b[0], b[1], b[2], b[3]);
   }
   if (const std::string e = cfg.validate(); !e.empty()) throw Error("bad parameter: " + e);
+  return cfg;
+}
 
+/// --out: the recording's writer (the directory refused when it is a file, or not empty without
+/// --force) and scene.yaml; null without --out.
+std::unique_ptr<sim::RecordingWriter> open_recording(const Options& o, const sim::VineScene& scene,
+                                                     const std::string& scene_name, const sim::VineLoopConfig& cfg,
+                                                     const sim::RecordingOptions& ro) {
+  if (o.out.empty()) return nullptr;
+  std::error_code ec;
+  if (fs::exists(o.out, ec)) {
+    if (!fs::is_directory(o.out, ec)) throw Error("--out " + o.out + ": exists and is not a directory");
+    if (!fs::is_empty(o.out, ec) && !o.force)
+      throw Error("--out " + o.out + ": directory is not empty (use --force to write into it)");
+    if (o.force) fs::remove_all(fs::path(o.out) / "frames", ec);
+  }
+  sim::RecordingSetup setup;
+  setup.scene = scene_name;
+  setup.control = cfg.loop.control;
+  setup.control.roi_radius = scene.roi_radius;
+  setup.ooi_range_m = cfg.ooi_range_m;
+  setup.every = cfg.every;
+  setup.camera_fps = cfg.camera_fps;
+  setup.robot_period = cfg.loop.robot_period;
+  setup.low_pass_pole = cfg.loop.low_pass_pole;
+  setup.low_pass_input = to_string(cfg.loop.low_pass_input);
+  setup.rate = sim::to_string(cfg.rate);
+  setup.controller = sim::to_string(cfg.controller);
+  setup.roi_center_world = scene.roi_center_world();
+  setup.T_world_base = cfg.T_world_base;
+  setup.T_flange_cam = cfg.T_flange_cam;
+  auto writer = std::make_unique<sim::RecordingWriter>(o.out, setup, ro);
+  write_file_atomic((fs::path(o.out) / "scene.yaml").string(), sim::scene_to_yaml(scene));
+  return writer;
+}
+
+void print_summary(const sim::VineSummary& s, const std::string& scene_name) {
+  std::fprintf(stderr,
+               "unveil vine: %s controller, rate %s, %s, %.1f s simulated in %.2f s wall\n"
+               "  distance to the ROI centre  %.3f m -> %.4f m (r = %.2f m)\n"
+               "  centring angle theta        %.3f rad -> %.4f rad\n"
+               "  visible OOI points          %ld at first detection (t = %.2f s) -> %ld at the end\n"
+               "  visible fraction (truth)    %.3f -> %.3f\n"
+               "  time to ROI / to settle     %.2f s / %.2f s\n"
+               "  pipeline ms (median / max)  %.1f / %.1f   joint limits %s (speed ratio %.3f)\n",
+               s.controller.c_str(), s.rate.c_str(), scene_name.c_str(), s.duration_s, s.wall_s,
+               s.start_distance_m, s.final_distance_m, s.roi_radius_m, s.start_theta_rad, s.final_theta_rad,
+               s.visible_first_detection, s.time_detection_s, s.visible_final, s.initial_visible_fraction,
+               s.final_visible_fraction, s.time_roi_s, s.time_settle_s, s.median_pipeline_ms, s.max_pipeline_ms,
+               s.limits_ok ? "respected" : "EXCEEDED", s.max_joint_speed_ratio);
+}
+
+/// The recording's figures by the Python script: 1 when there is no Python with matplotlib or the
+/// script failed, else 0.
+int write_figures(const Options& o) {
+  const std::string py = find_python();
+  const std::string script = figure_script();
+  if (py.empty()) {
+    std::cerr << "unveil vine: no Python 3 with matplotlib (set UNVEIL_PYTHON); the recording is written, the "
+                 "figures are not (rerun with --no-figures to skip them)"
+              << std::endl;
+    return 1;
+  }
+  const std::string cmd = "'" + py + "' '" + script + "' '" + o.out + "' 1>&2";
+  if (std::system(cmd.c_str()) != 0) {
+    std::cerr << "unveil vine: the figure script failed: " << cmd << std::endl;
+    return 1;
+  }
+  if (!o.quiet)
+    std::cerr << "unveil vine: figures in " << o.out << "/fig7_views.png fig8a_path.png fig8b_visible.png fig9_distance.png"
+              << std::endl;
+  return 0;
+}
+
+int run(const Options& o) {
+  std::string scene_name;
+  sim::VineScene scene = load_vine_scene(o, &scene_name);
+  const sim::VineLoopConfig cfg = loop_config(o, scene);
   sim::RecordingOptions ro;
   ro.frame_every = static_cast<int>(parse_int(o.frame_every, "--frame-every", 1));
   ro.joints_every = static_cast<int>(parse_int(o.joints_every, "--joints-every", 1));
-
-  std::unique_ptr<sim::RecordingWriter> writer;
-  if (!o.out.empty()) {
-    std::error_code ec;
-    if (fs::exists(o.out, ec)) {
-      if (!fs::is_directory(o.out, ec)) throw Error("--out " + o.out + ": exists and is not a directory");
-      if (!fs::is_empty(o.out, ec) && !o.force)
-        throw Error("--out " + o.out + ": directory is not empty (use --force to write into it)");
-      if (o.force) fs::remove_all(fs::path(o.out) / "frames", ec);
-    }
-    sim::RecordingSetup setup;
-    setup.scene = scene_name;
-    setup.control = cfg.loop.control;
-    setup.control.roi_radius = scene.roi_radius;
-    setup.ooi_range_m = cfg.ooi_range_m;
-    setup.every = cfg.every;
-    setup.camera_fps = cfg.camera_fps;
-    setup.robot_period = cfg.loop.robot_period;
-    setup.low_pass_pole = cfg.loop.low_pass_pole;
-    setup.low_pass_input = to_string(cfg.loop.low_pass_input);
-    setup.rate = sim::to_string(cfg.rate);
-    setup.controller = sim::to_string(cfg.controller);
-    setup.roi_center_world = scene.roi_center_world();
-    setup.T_world_base = cfg.T_world_base;
-    setup.T_flange_cam = cfg.T_flange_cam;
-    writer = std::make_unique<sim::RecordingWriter>(o.out, setup, ro);
-    write_file_atomic((fs::path(o.out) / "scene.yaml").string(), sim::scene_to_yaml(scene));
-  }
+  const std::unique_ptr<sim::RecordingWriter> writer = open_recording(o, scene, scene_name, cfg, ro);
 
   Progress progress;
   progress.quiet = o.quiet;
@@ -211,43 +267,8 @@ int run(const Options& o) {
   nlohmann::json j = summary_out(s);
   j["scene"] = scene_name;
   if (writer) j["out"] = o.out;
-
-  if (!o.quiet) {
-    std::fprintf(stderr,
-                 "unveil vine: %s controller, rate %s, %s, %.1f s simulated in %.2f s wall\n"
-                 "  distance to the ROI centre  %.3f m -> %.4f m (r = %.2f m)\n"
-                 "  centring angle theta        %.3f rad -> %.4f rad\n"
-                 "  visible OOI points          %ld at first detection (t = %.2f s) -> %ld at the end\n"
-                 "  visible fraction (truth)    %.3f -> %.3f\n"
-                 "  time to ROI / to settle     %.2f s / %.2f s\n"
-                 "  pipeline ms (median / max)  %.1f / %.1f   joint limits %s (speed ratio %.3f)\n",
-                 s.controller.c_str(), s.rate.c_str(), scene_name.c_str(), s.duration_s, s.wall_s,
-                 s.start_distance_m, s.final_distance_m, s.roi_radius_m, s.start_theta_rad, s.final_theta_rad,
-                 s.visible_first_detection, s.time_detection_s, s.visible_final, s.initial_visible_fraction,
-                 s.final_visible_fraction, s.time_roi_s, s.time_settle_s, s.median_pipeline_ms, s.max_pipeline_ms,
-                 s.limits_ok ? "respected" : "EXCEEDED", s.max_joint_speed_ratio);
-  }
-
-  int rc = 0;
-  if (writer && !o.no_figures) {
-    const std::string py = find_python();
-    const std::string script = figure_script();
-    if (py.empty()) {
-      std::cerr << "unveil vine: no Python 3 with matplotlib (set UNVEIL_PYTHON); the recording is written, the "
-                   "figures are not (rerun with --no-figures to skip them)"
-                << std::endl;
-      rc = 1;
-    } else {
-      const std::string cmd = "'" + py + "' '" + script + "' '" + o.out + "' 1>&2";
-      if (std::system(cmd.c_str()) != 0) {
-        std::cerr << "unveil vine: the figure script failed: " << cmd << std::endl;
-        rc = 1;
-      } else if (!o.quiet) {
-        std::cerr << "unveil vine: figures in " << o.out << "/fig7_views.png fig8a_path.png fig8b_visible.png fig9_distance.png"
-                  << std::endl;
-      }
-    }
-  }
+  if (!o.quiet) print_summary(s, scene_name);
+  const int rc = (writer && !o.no_figures) ? write_figures(o) : 0;
   std::cout << j.dump() << std::endl;
   return rc;
 }

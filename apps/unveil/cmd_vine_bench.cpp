@@ -77,36 +77,46 @@ void prepare_out(const std::string& out, bool force) {
   fs::remove(probe, ec);
 }
 
-int run(const Options& o) {
-  if (o.scenes.empty()) throw Error("--scenes N is required");
-  const long n_scenes = parse_integer(o.scenes, "--scenes", 1, 1e9);
-  const long first = parse_integer(o.first, "--first", 0, 9.0e15);
-  const int jobs = static_cast<int>(parse_integer(o.jobs, "--jobs", 1, 1024));
+/// The run's parameters, parsed and checked.
+struct BenchPlan {
+  long n_scenes = 0, first = 0;
+  int jobs = 1;
   sim::VineBenchParams params;
-  params.controller = sim::parse_vine_controller(o.controller);
+  std::size_t shard_i = 1, shard_k = 1;
+};
+
+BenchPlan parse_plan(const Options& o) {
+  BenchPlan p;
+  if (o.scenes.empty()) throw Error("--scenes N is required");
+  p.n_scenes = parse_integer(o.scenes, "--scenes", 1, 1e9);
+  p.first = parse_integer(o.first, "--first", 0, 9.0e15);
+  p.jobs = static_cast<int>(parse_integer(o.jobs, "--jobs", 1, 1024));
+  p.params.controller = sim::parse_vine_controller(o.controller);
   if (o.latency == "measured") {
-    params.latency_s.reset();
+    p.params.latency_s.reset();
   } else {
     const double ms = parse_number(o.latency, "--latency");
     if (ms < 0.0) throw Error("--latency: '" + o.latency + "' must be >= 0 [ms] or 'measured'");
-    params.latency_s = ms / 1000.0;
+    p.params.latency_s = ms / 1000.0;
   }
-  params.duration_s = parse_number(o.duration, "--duration");
-  if (!(params.duration_s > 0.0)) throw Error("--duration: '" + o.duration + "' must be positive [s]");
-  params.ceiling = o.ceiling;
-  if (const std::string e = params.validate(); !e.empty()) throw Error("bad parameter: " + e);
-
-  std::size_t shard_i = 1, shard_k = 1;
+  p.params.duration_s = parse_number(o.duration, "--duration");
+  if (!(p.params.duration_s > 0.0)) throw Error("--duration: '" + o.duration + "' must be positive [s]");
+  p.params.ceiling = o.ceiling;
+  if (const std::string e = p.params.validate(); !e.empty()) throw Error("bad parameter: " + e);
   if (!o.shard.empty()) {
     const auto slash = o.shard.find('/');
     if (slash == std::string::npos) throw Error("--shard '" + o.shard + "': must be I/K, e.g. 2/8");
-    shard_i = static_cast<std::size_t>(parse_integer(o.shard.substr(0, slash), "--shard I", 1, 1e9));
-    shard_k = static_cast<std::size_t>(parse_integer(o.shard.substr(slash + 1), "--shard K", 1, 1e9));
-    if (shard_i > shard_k) throw Error("--shard '" + o.shard + "': I must be between 1 and K");
+    p.shard_i = static_cast<std::size_t>(parse_integer(o.shard.substr(0, slash), "--shard I", 1, 1e9));
+    p.shard_k = static_cast<std::size_t>(parse_integer(o.shard.substr(slash + 1), "--shard K", 1, 1e9));
+    if (p.shard_i > p.shard_k) throw Error("--shard '" + o.shard + "': I must be between 1 and K");
   }
-  const auto [begin, end] = shard_range(static_cast<std::size_t>(n_scenes), shard_i, shard_k);
-  if (!o.out.empty()) prepare_out(o.out, o.force);
+  return p;
+}
 
+/// Scenes [begin, end) of the run, with a progress line on stderr every 5 s (unless --quiet);
+/// `wall` gets the wall time [s].
+std::vector<sim::VineBenchScene> run_scenes(const Options& o, const BenchPlan& p, std::size_t begin, std::size_t end,
+                                            double* wall) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   double last_print = -1e9;
@@ -118,19 +128,22 @@ int run(const Options& o) {
     if (done > 0) std::fprintf(stderr, ", ~%.0f s left", el * static_cast<double>(total - done) / static_cast<double>(done));
     std::fprintf(stderr, "\n");
   };
-  const std::uint64_t first_seed = static_cast<std::uint64_t>(first);
-  const std::vector<sim::VineBenchScene> res = sim::run_vine_bench(first_seed, begin, end, params, jobs, progress);
-  const double wall = elapsed();
-  const sim::VineBenchSummary s = sim::summarize_vine_bench(res, params.thresholds);
-  const std::string controller = sim::to_string(params.controller);
+  const std::uint64_t first_seed = static_cast<std::uint64_t>(p.first);
+  std::vector<sim::VineBenchScene> res = sim::run_vine_bench(first_seed, begin, end, p.params, p.jobs, progress);
+  *wall = elapsed();
+  return res;
+}
 
+nlohmann::json summary_json(const BenchPlan& p, const std::vector<sim::VineBenchScene>& res,
+                            const sim::VineBenchSummary& s, double wall) {
+  const sim::VineBenchParams& params = p.params;
   nlohmann::json j;
   j["scenes"] = s.scenes;
-  j["scenes_total"] = n_scenes;
+  j["scenes_total"] = p.n_scenes;
   j["unreachable_starts"] = s.unreachable;  // scenes not run: no joint solution reaches their approach start
-  j["first"] = first;
+  j["first"] = p.first;
   j["seeds"] = res.empty() ? nlohmann::json(nullptr) : nlohmann::json::array({res.front().seed, res.back().seed});
-  j["controller"] = controller;
+  j["controller"] = sim::to_string(params.controller);
   j["latency_ms"] = params.latency_s ? nlohmann::json(*params.latency_s * 1000.0) : nlohmann::json("measured");
   j["duration_s"] = params.duration_s;
   j["detected"] = s.detected;
@@ -155,51 +168,54 @@ int run(const Options& o) {
     j["ceiling_mean"] = s.ceiling_mean;
     j["final_over_ceiling_mean"] = s.ceiling_positive ? nlohmann::json(s.final_over_ceiling_mean) : nlohmann::json(nullptr);
   }
-  j["jobs"] = jobs;
-  j["shard"] = std::to_string(shard_i) + "/" + std::to_string(shard_k);
+  j["jobs"] = p.jobs;
+  j["shard"] = std::to_string(p.shard_i) + "/" + std::to_string(p.shard_k);
   j["wall_s"] = wall;
+  return j;
+}
 
-  int rc = 0;
-  if (!o.out.empty()) {
-    const fs::path dir(o.out);
-    std::string csv = shard_i == 1 ? sim::vine_bench_csv_header(params.ceiling) : std::string();
-    std::string vis = shard_i == 1 ? sim::vine_visible_csv_header() : std::string();
-    for (const auto& r : res) {
-      csv += sim::vine_bench_csv_row(r, controller, params.ceiling);
-      vis += sim::vine_visible_csv_rows(r);
+/// The figures of --out by the Python script; 1 when the script failed, else 0 (no Python with
+/// matplotlib, or a shard after the first, only say so).
+int write_figures(const Options& o, const BenchPlan& p, const fs::path& dir) {
+  const std::string py = find_python();
+  const std::string script = figure_script();
+  if (py.empty()) {
+    std::cerr << "unveil vine-bench: no Python 3 with matplotlib (set UNVEIL_PYTHON): the CSVs and summary.json "
+                 "are written, the figures are not"
+              << std::endl;
+  } else if (p.shard_i != 1) {
+    if (!o.quiet) std::cerr << "unveil vine-bench: shard " << p.shard_i << ": no figures (no CSV header); plot the concatenated CSVs" << std::endl;
+  } else {
+    const std::string cmd = "'" + py + "' '" + script + "' '" + dir.string() + "' 1>&2";
+    if (std::system(cmd.c_str()) != 0) {
+      std::cerr << "unveil vine-bench: the figure script failed: " << cmd << std::endl;
+      return 1;
     }
-    write_file_atomic((dir / "scenes.csv").string(), csv);
-    write_file_atomic((dir / "visible.csv").string(), vis);
-    write_file_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
-    if (!o.no_figures) {
-      const std::string py = find_python();
-      const std::string script = figure_script();
-      if (py.empty()) {
-        std::cerr << "unveil vine-bench: no Python 3 with matplotlib (set UNVEIL_PYTHON): the CSVs and summary.json "
-                     "are written, the figures are not"
-                  << std::endl;
-      } else if (shard_i != 1) {
-        if (!o.quiet) std::cerr << "unveil vine-bench: shard " << shard_i << ": no figures (no CSV header); plot the concatenated CSVs" << std::endl;
-      } else {
-        const std::string cmd = "'" + py + "' '" + script + "' '" + dir.string() + "' 1>&2";
-        if (std::system(cmd.c_str()) != 0) {
-          std::cerr << "unveil vine-bench: the figure script failed: " << cmd << std::endl;
-          rc = 1;
-        } else if (!o.quiet) {
-          std::cerr << "unveil vine-bench: figures in " << o.out << "/final_visible_hist.png visible_over_time.png" << std::endl;
-        }
-      }
-    }
+    if (!o.quiet) std::cerr << "unveil vine-bench: figures in " << o.out << "/final_visible_hist.png visible_over_time.png" << std::endl;
   }
+  return 0;
+}
 
-  if (o.json) {
-    std::cout << j.dump() << std::endl;
-    return rc;
+/// --out DIR: scenes.csv, visible.csv (the headers in shard 1 only), summary.json and the figures.
+int write_out(const Options& o, const BenchPlan& p, const std::vector<sim::VineBenchScene>& res, const nlohmann::json& j) {
+  const fs::path dir(o.out);
+  const std::string controller = sim::to_string(p.params.controller);
+  std::string csv = p.shard_i == 1 ? sim::vine_bench_csv_header(p.params.ceiling) : std::string();
+  std::string vis = p.shard_i == 1 ? sim::vine_visible_csv_header() : std::string();
+  for (const auto& r : res) {
+    csv += sim::vine_bench_csv_row(r, controller, p.params.ceiling);
+    vis += sim::vine_visible_csv_rows(r);
   }
-  if (res.empty()) {  // a shard of more shards than scenes
-    std::printf("shard %zu/%zu of %ld scenes: no scene\n", shard_i, shard_k, n_scenes);
-    return rc;
-  }
+  write_file_atomic((dir / "scenes.csv").string(), csv);
+  write_file_atomic((dir / "visible.csv").string(), vis);
+  write_file_atomic((dir / "summary.json").string(), j.dump(2) + "\n");
+  return o.no_figures ? 0 : write_figures(o, p, dir);
+}
+
+/// The table on stdout: a row per scene, then the aggregate.
+void print_table(const BenchPlan& p, const std::vector<sim::VineBenchScene>& res, const sim::VineBenchSummary& s,
+                 std::size_t begin, std::size_t end, double wall) {
+  const sim::VineBenchParams& params = p.params;
   std::printf("%8s %8s %8s %8s %8s %8s  %s\n", "seed", "initial", "final", "t_det[s]", "dist[m]", "clear[m]",
               params.ceiling ? "flags / ceiling" : "flags");
   for (const auto& r : res) {
@@ -214,10 +230,12 @@ int run(const Options& o) {
                 r.initial_visible_fraction, r.final_visible_fraction, r.time_detection_s, r.final_distance_m,
                 r.min_obstacle_clearance_m, flags.c_str());
   }
+  const std::uint64_t first_seed = static_cast<std::uint64_t>(p.first);
+  const std::string controller = sim::to_string(params.controller);
   const std::string latency = params.latency_s ? fmt_ms(*params.latency_s) : std::string("measured");
   std::printf("%s controller, v_c2 latency %s, %.1f s per scene, %zu scenes (seeds %lu-%lu), %.1f s wall on %d jobs\n",
               controller.c_str(), latency.c_str(), params.duration_s, s.scenes, static_cast<unsigned long>(first_seed + begin),
-              static_cast<unsigned long>(first_seed + end - 1), wall, jobs);
+              static_cast<unsigned long>(first_seed + end - 1), wall, p.jobs);
   std::printf("  unveiled (final >= 0.9)     %zu (%.1f %%, 95 %% CI %.1f-%.1f %%)\n", s.unveiled,
               100.0 * sim::VineBenchSummary::rate(s.unveiled, s.scenes), 100.0 * s.unveiled_ci95.first,
               100.0 * s.unveiled_ci95.second);
@@ -231,6 +249,26 @@ int run(const Options& o) {
     std::printf("  ceiling >= 0.9              %zu (%.1f %%), ceiling mean %.3f, final/ceiling mean %.3f\n",
                 s.ceiling_reached, 100.0 * sim::VineBenchSummary::rate(s.ceiling_reached, s.scenes), s.ceiling_mean,
                 s.final_over_ceiling_mean);
+}
+
+int run(const Options& o) {
+  const BenchPlan p = parse_plan(o);
+  const auto [begin, end] = shard_range(static_cast<std::size_t>(p.n_scenes), p.shard_i, p.shard_k);
+  if (!o.out.empty()) prepare_out(o.out, o.force);
+  double wall = 0.0;
+  const std::vector<sim::VineBenchScene> res = run_scenes(o, p, begin, end, &wall);
+  const sim::VineBenchSummary s = sim::summarize_vine_bench(res, p.params.thresholds);
+  const nlohmann::json j = summary_json(p, res, s, wall);
+  const int rc = o.out.empty() ? 0 : write_out(o, p, res, j);
+  if (o.json) {
+    std::cout << j.dump() << std::endl;
+    return rc;
+  }
+  if (res.empty()) {  // a shard of more shards than scenes
+    std::printf("shard %zu/%zu of %ld scenes: no scene\n", p.shard_i, p.shard_k, p.n_scenes);
+    return rc;
+  }
+  print_table(p, res, s, begin, end, wall);
   return rc;
 }
 
