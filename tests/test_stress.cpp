@@ -1,18 +1,20 @@
 // The twist bounds of control/bounds.hpp: derived from eq. (7)-(11) with the clamps, checked
-// against the law on cases where they are attained (so they are not vacuous), and `unveil stress`
-// on a shorter run (20k random degenerate clouds, every pruning method, and the stepper at and
-// around the UR5e's singularities): every twist finite and within the bound.
+// against the law on cases where they are attained (so they are not vacuous), and the stress run
+// of render/stress.hpp on a shorter run (20k random degenerate clouds, every pruning method, and the
+// stepper at and around the UR5e's singularities): every twist finite and within the bound.
 #include <catch2/catch.hpp>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "support.hpp"
 #include "unveil/control/barrier.hpp"
 #include "unveil/control/bounds.hpp"
 #include "unveil/control/unveil.hpp"
 #include "unveil/control/prune.hpp"
+#include "unveil/render/stress.hpp"
 
 using namespace unveil;
 
@@ -154,41 +156,66 @@ TEST_CASE("bounds: v_c1 and u_c parts, and pairs outside the clamps stay well be
   CHECK(t.w.norm() < 1e-3 * pair_rotation_bound(p));
 }
 
-TEST_CASE("stress: 20k random degenerate clouds and 20k stepper steps stay finite and bounded", "[stress][cli]") {
-  const auto r = test::run_unveil("stress --clouds 20000 --steps 20000 --seed 7 --json");
-  INFO(r.err);
-  REQUIRE(r.exit_code == 0);
-  const auto j = nlohmann::json::parse(r.out);
-  CHECK(j["ok"].get<bool>());
-  CHECK(j["clouds"].get<long>() == 20000);
-  CHECK(j["evaluations"].get<long>() > 3 * 20000);  // brute, pruned brute, frustum; kdtree on every 8th
-  CHECK(j["non_finite"].get<long>() == 0);
-  CHECK(j["bound_violations"].get<long>() == 0);
-  CHECK(j["pair_count_mismatches"].get<long>() == 0);
+TEST_CASE("stress: 20k random degenerate clouds and 20k stepper steps stay finite and bounded", "[stress]") {
+  StressConfig cfg;
+  cfg.clouds = 20000;
+  cfg.steps = 20000;
+  cfg.seed = 7;
+  const StressReport r = run_stress(cfg);
+  INFO(r.law.first_violation);
+  INFO(r.stepper.first_violation);
+  REQUIRE(r.ok());
+  CHECK(r.law.evaluations > 3 * 20000);  // brute, pruned brute, frustum; kdtree on every 8th
+  CHECK(r.law.non_finite == 0);
+  CHECK(r.law.violations == 0);
+  CHECK(r.law.pair_mismatches == 0);
   // The degenerate kinds were all generated.
-  CHECK(j["scales"]["tiny_1e-9"].get<long>() > 1000);
-  CHECK(j["scales"]["huge_x300"].get<long>() > 1000);
-  CHECK(j["scales"]["beyond_limit_1e6"].get<long>() > 1000);
-  CHECK(j["invalid_points"].get<long>() > 1000);
-  CHECK(j["clouds_with_an_empty_set"].get<long>() > 1000);
+  CHECK(r.scale_kinds[1] > 1000);  // tiny, 1e-9
+  CHECK(r.scale_kinds[2] > 1000);  // huge, x300
+  CHECK(r.scale_kinds[4] > 1000);  // beyond the limit, 1e6
+  CHECK(r.invalid_points > 1000);
+  CHECK(r.empty > 1000);
   // The worst ratio is 1 to rounding: the random clouds reach the bound too (coincident clamped
   // pairs). Above 1 only by the code's cancellation in d_0^2 - (d_0 - r)^2, ~eps d_0 / r_hat_min
   // (up to ~1e-7 for r_hat_min = 1e-9 d_0); each case was checked against its own slack.
-  const auto& m = j["max_ratio"];
-  for (const char* k : {"v_c2_angular", "v_c2_linear", "u_c_angular", "u_c_linear"}) {
-    INFO(k);
-    CHECK(m[k].get<double>() <= 1.0 + 1e-6);
-    CHECK(m[k].get<double>() >= 1.0 - 1e-6);
+  for (double m : {r.law.v_c2_angular, r.law.v_c2_linear, r.law.u_c_angular, r.law.u_c_linear}) {
+    CHECK(m <= 1.0 + 1e-6);
+    CHECK(m >= 1.0 - 1e-6);
   }
-  CHECK(m["v_c2_angular_pairs"].get<double>() > 0.5);
-  const auto& s = j["stepper"];
-  CHECK(s["steps"].get<long>() == 20000);
-  CHECK(s["non_finite"].get<long>() == 0);
-  CHECK(s["speed_violations"].get<long>() == 0);
-  CHECK(s["position_violations"].get<long>() == 0);
-  CHECK(s["gain_violations"].get<long>() == 0);
-  CHECK(s["max_speed_ratio"].get<double>() <= 1.0 + 1e-12);
-  CHECK(s["max_speed_ratio"].get<double>() > 0.999);  // the huge twists are scaled to the limit
-  CHECK(s["max_sigma_min_exact_singular"].get<double>() < 1e-9);  // the configurations are singular
-  CHECK(s["near_singularity"].get<long>() > 10000);
+  CHECK(r.law.v_c2_angular_pairs > 0.5);
+  const StressStepStats& s = r.stepper;
+  CHECK(s.steps == 20000);
+  CHECK(s.non_finite == 0);
+  CHECK(s.speed_violations == 0);
+  CHECK(s.position_violations == 0);
+  CHECK(s.gain_violations == 0);
+  CHECK(s.max_speed_ratio <= 1.0 + 1e-12);
+  CHECK(s.max_speed_ratio > 0.999);  // the huge twists are scaled to the limit
+  CHECK(s.max_sigma_exact < 1e-9);   // the configurations are singular
+  CHECK(s.near_singular > 10000);
+}
+
+TEST_CASE("stress: `unveil stress --json` reports what run_stress returns", "[stress][cli]") {
+  StressConfig cfg;
+  cfg.clouds = 300;
+  cfg.steps = 300;
+  cfg.seed = 3;
+  cfg.kdtree_every = 2;
+  std::vector<long> cases;
+  const StressReport r = run_stress(cfg, [&](long i, const StressCase&) { cases.push_back(i); });
+  REQUIRE(cases.size() == 300);
+  CHECK(cases.back() == 299);
+  const auto out = test::run_unveil("stress --clouds 300 --steps 300 --seed 3 --kdtree-every 2 --json");
+  INFO(out.err);
+  REQUIRE(out.exit_code == (r.ok() ? 0 : 1));
+  const auto j = nlohmann::json::parse(out.out);
+  CHECK(j["ok"].get<bool>() == r.ok());
+  CHECK(j["clouds"].get<long>() == 300);
+  CHECK(j["evaluations"].get<long>() == r.law.evaluations);
+  CHECK(j["kdtree_skipped"].get<long>() == r.kdtree_skipped);
+  CHECK(j["invalid_points"].get<long>() == r.invalid_points);
+  CHECK(j["scales"]["beyond_limit_1e6"].get<long>() == r.scale_kinds[4]);
+  CHECK(j["max_ratio"]["v_c2_linear"].get<double>() == r.law.v_c2_linear);
+  CHECK(j["stepper"]["max_gain_ratio"].get<double>() == r.stepper.max_gain_ratio);
+  CHECK(j["stepper"]["near_singularity"].get<long>() == r.stepper.near_singular);
 }
