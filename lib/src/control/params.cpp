@@ -5,16 +5,16 @@
 
 namespace unveil {
 
-std::string invalid_field(const std::string& field, double value, const char* must) {
-  std::ostringstream os;
-  os.precision(17);
-  os << field << " = " << value << ": must be " << must;
-  return os.str();
+std::string field_message(const std::string& field, const std::string& value, const std::string& requirement) {
+  return field + " = " + value + ": " + requirement;
 }
 
-namespace {
-std::string bad(const char* field, double value, const char* must) { return invalid_field(field, value, must); }
-}  // namespace
+std::string invalid_field(const std::string& field, double value, const std::string& must) {
+  std::ostringstream os;
+  os.precision(17);
+  os << value;
+  return field_message(field, os.str(), "must be " + must);
+}
 
 std::string ControlParams::validate() const {
   struct Field { const char* name; double value; };
@@ -22,10 +22,10 @@ std::string ControlParams::validate() const {
                             {"k_p", k_p},     {"k_o", k_o},           {"roi_radius", roi_radius},
                             {"r_hat_min", r_hat_min}, {"lever_min", lever_min}};
   for (const Field& f : positive) {
-    if (!std::isfinite(f.value)) return bad(f.name, f.value, "finite");
-    if (f.value <= 0.0) return bad(f.name, f.value, "positive");
+    if (!std::isfinite(f.value)) return invalid_field(f.name, f.value, "finite");
+    if (f.value <= 0.0) return invalid_field(f.name, f.value, "positive");
   }
-  if (r_hat_min >= d_0) return bad("r_hat_min", r_hat_min, "smaller than d_0");
+  if (r_hat_min >= d_0) return invalid_field("r_hat_min", r_hat_min, "smaller than d_0");
   return {};
 }
 

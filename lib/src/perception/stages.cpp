@@ -78,9 +78,6 @@ Cloud empty_like(const Cloud& in) {
   return out;
 }
 
-// One wording for every validate() of the project (see control/params.hpp).
-std::string bad(const std::string& field, double value, const char* must) { return invalid_field(field, value, must); }
-
 }  // namespace
 
 Cloud drop_invalid(Cloud in) {
@@ -111,7 +108,7 @@ Cloud undersample(const Cloud& in, int every) {
 }
 
 Cloud voxel(const Cloud& in, double leaf_m) {
-  if (!std::isfinite(leaf_m) || leaf_m <= 0.0) throw Error(bad("--leaf", leaf_m, "finite and positive [m]"));
+  if (!std::isfinite(leaf_m) || leaf_m <= 0.0) throw Error(invalid_field("--leaf", leaf_m, "finite and positive [m]"));
   Cloud::Ptr valid(new Cloud(drop_invalid(in)));
   Cloud out = empty_like(in);
   if (valid->empty()) return out;
@@ -125,7 +122,7 @@ Cloud voxel(const Cloud& in, double leaf_m) {
   }
   const Eigen::Vector3d cells = ((hi - lo) / leaf_m).array().floor() + 1.0;
   if (cells.prod() > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
-    throw Error(bad("--leaf", leaf_m, "larger: the cloud spans too many voxels for PCL's 32-bit indices"));
+    throw Error(invalid_field("--leaf", leaf_m, "larger: the cloud spans too many voxels for PCL's 32-bit indices"));
   pcl::VoxelGrid<Point> grid;
   grid.setInputCloud(valid);
   const float leaf = static_cast<float>(leaf_m);
@@ -140,7 +137,7 @@ Cloud voxel(const Cloud& in, double leaf_m) {
 
 Cloud crop(Cloud in, double max_range_m) {
   if (!std::isfinite(max_range_m) || max_range_m <= 0.0)
-    throw Error(bad("--max-range", max_range_m, "finite and positive [m]"));
+    throw Error(invalid_field("--max-range", max_range_m, "finite and positive [m]"));
   const double max_range_sq = max_range_m * max_range_m;  // squared distance
   const std::size_t n = in.points.size();
   parallel_compact(n, in, [&](std::size_t k, Point& dst) {
@@ -159,16 +156,17 @@ std::string HsvThresholds::validate() const {
   const F fields[] = {{"hue_lo", hue_lo, 180}, {"hue_hi", hue_hi, 180}, {"sat_lo", sat_lo, 255},
                       {"sat_hi", sat_hi, 255}, {"val_lo", val_lo, 255}, {"val_hi", val_hi, 255}};
   for (const F& f : fields)
-    if (f.v < 0 || f.v > f.hi) return std::string(f.name) + " = " + std::to_string(f.v) + ": must be in [0, " + std::to_string(f.hi) + "]";
-  if (sat_lo > sat_hi) return "sat_lo = " + std::to_string(sat_lo) + " > sat_hi = " + std::to_string(sat_hi) + ": the range is empty";
-  if (val_lo > val_hi) return "val_lo = " + std::to_string(val_lo) + " > val_hi = " + std::to_string(val_hi) + ": the range is empty";
+    if (f.v < 0 || f.v > f.hi) return field_message(f.name, std::to_string(f.v), "must be in [0, " + std::to_string(f.hi) + "]");
+  // The two ends compared: the value is "LO > sat_hi = HI".
+  if (sat_lo > sat_hi) return field_message("sat_lo", std::to_string(sat_lo) + " > sat_hi = " + std::to_string(sat_hi), "the range is empty");
+  if (val_lo > val_hi) return field_message("val_lo", std::to_string(val_lo) + " > val_hi = " + std::to_string(val_hi), "the range is empty");
   return {};
 }
 
 std::string SegmentParams::validate() const {
   const std::string e = hsv.validate();
   if (!e.empty()) return e;
-  if (std::isnan(ooi_range_m) || ooi_range_m <= 0.0) return bad("ooi_range", ooi_range_m, "positive [m]");
+  if (std::isnan(ooi_range_m) || ooi_range_m <= 0.0) return invalid_field("ooi_range", ooi_range_m, "positive [m]");
   return {};
 }
 

@@ -15,8 +15,6 @@ double tan_half(double full_deg) {
   return std::tan(0.5 * full_deg * kPi / 180.0);
 }
 
-// One wording for every validate() of the project (see control/params.hpp).
-std::string bad(const std::string& field, double value, const char* must) { return invalid_field(field, value, must); }
 }  // namespace
 
 Pose PaperPreset::default_start_pose() {
@@ -29,14 +27,14 @@ Pose PaperPreset::default_start_pose() {
 }
 
 std::string PaperPreset::validate() const {
-  if (ooi_points < 2) return bad("ooi_points", ooi_points, "at least 2");
-  if (obstacles < 0) return bad("obstacles", obstacles, "non-negative");
-  if (!std::isfinite(roi_radius) || roi_radius <= 0.0) return bad("roi_radius", roi_radius, "positive");
-  if (!std::isfinite(cube_edge) || cube_edge < 0.0) return bad("cube_edge", cube_edge, "non-negative");
+  if (ooi_points < 2) return invalid_field("ooi_points", ooi_points, "at least 2");
+  if (obstacles < 0) return invalid_field("obstacles", obstacles, "non-negative");
+  if (!std::isfinite(roi_radius) || roi_radius <= 0.0) return invalid_field("roi_radius", roi_radius, "positive");
+  if (!std::isfinite(cube_edge) || cube_edge < 0.0) return invalid_field("cube_edge", cube_edge, "non-negative");
   if (!std::isfinite(visibility_radius) || visibility_radius < 0.0)
-    return bad("visibility_radius", visibility_radius, "non-negative");
-  if (!std::isfinite(fov_x_deg) || fov_x_deg >= 180.0) return bad("fov_x_deg", fov_x_deg, "below 180");
-  if (!std::isfinite(fov_y_deg) || fov_y_deg >= 180.0) return bad("fov_y_deg", fov_y_deg, "below 180");
+    return invalid_field("visibility_radius", visibility_radius, "non-negative");
+  if (!std::isfinite(fov_x_deg) || fov_x_deg >= 180.0) return invalid_field("fov_x_deg", fov_x_deg, "below 180");
+  if (!std::isfinite(fov_y_deg) || fov_y_deg >= 180.0) return invalid_field("fov_y_deg", fov_y_deg, "below 180");
   if (!p_world_ooi0.allFinite() || !p_world_ooi1.allFinite() || !p_world_cube_centre.allFinite())
     return "p_world_ooi0, p_world_ooi1 and p_world_cube_centre must be finite";
   return {};

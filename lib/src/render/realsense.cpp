@@ -1,5 +1,7 @@
 #include "unveil/render/realsense.hpp"
 
+#include "unveil/control/params.hpp"
+
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -264,17 +266,16 @@ void push_rod(std::vector<WorldPrim>& out, const Rod& rod, std::uint16_t object,
 // ------------------------------------------------------------------------------------------------
 
 std::string Intrinsics::validate() const {
-  auto bad = [](const std::string& f, const std::string& v, const std::string& why) { return f + " = " + v + ": " + why; };
-  if (!(fx > 0.0) || !std::isfinite(fx)) return bad("intrinsics.fx", num(fx), "must be > 0");
-  if (!(fy > 0.0) || !std::isfinite(fy)) return bad("intrinsics.fy", num(fy), "must be > 0");
-  if (!std::isfinite(cx)) return bad("intrinsics.cx", num(cx), "must be finite");
-  if (!std::isfinite(cy)) return bad("intrinsics.cy", num(cy), "must be finite");
-  if (width < 1 || width > 8192) return bad("intrinsics.width", std::to_string(width), "must be in [1, 8192]");
-  if (height < 1 || height > 8192) return bad("intrinsics.height", std::to_string(height), "must be in [1, 8192]");
-  if (!(min_depth > 0.0) || !std::isfinite(min_depth)) return bad("intrinsics.min_depth", num(min_depth), "must be > 0");
+  if (!(fx > 0.0) || !std::isfinite(fx)) return field_message("intrinsics.fx", num(fx), "must be > 0");
+  if (!(fy > 0.0) || !std::isfinite(fy)) return field_message("intrinsics.fy", num(fy), "must be > 0");
+  if (!std::isfinite(cx)) return field_message("intrinsics.cx", num(cx), "must be finite");
+  if (!std::isfinite(cy)) return field_message("intrinsics.cy", num(cy), "must be finite");
+  if (width < 1 || width > 8192) return field_message("intrinsics.width", std::to_string(width), "must be in [1, 8192]");
+  if (height < 1 || height > 8192) return field_message("intrinsics.height", std::to_string(height), "must be in [1, 8192]");
+  if (!(min_depth > 0.0) || !std::isfinite(min_depth)) return field_message("intrinsics.min_depth", num(min_depth), "must be > 0");
   if (!(max_depth > min_depth) || !std::isfinite(max_depth))
-    return bad("intrinsics.max_depth", num(max_depth), "must be finite and > min_depth (" + num(min_depth) + ")");
-  if (!(depth_unit >= 0.0 && depth_unit <= 0.1)) return bad("intrinsics.depth_unit", num(depth_unit), "must be in [0, 0.1] m");
+    return field_message("intrinsics.max_depth", num(max_depth), "must be finite and > min_depth (" + num(min_depth) + ")");
+  if (!(depth_unit >= 0.0 && depth_unit <= 0.1)) return field_message("intrinsics.depth_unit", num(depth_unit), "must be in [0, 0.1] m");
   return {};
 }
 
@@ -288,8 +289,8 @@ Eigen::Vector3d Intrinsics::back_project(double u, double v, double z) const {
 
 std::string RenderParams::validate() const {
   if (std::string e = intrinsics.validate(); !e.empty()) return e;
-  if (!(noise_c >= 0.0 && noise_c <= 1.0)) return "noise_c = " + num(noise_c) + ": must be in [0, 1] 1/m";
-  if (!std::isfinite(time_s)) return "time_s = " + num(time_s) + ": must be finite";
+  if (!(noise_c >= 0.0 && noise_c <= 1.0)) return field_message("noise_c", num(noise_c), "must be in [0, 1] 1/m");
+  if (!std::isfinite(time_s)) return field_message("time_s", num(time_s), "must be finite");
   return {};
 }
 

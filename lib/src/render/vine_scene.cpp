@@ -7,6 +7,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "unveil/control/params.hpp"
 #include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/render/realsense.hpp"
@@ -44,9 +45,6 @@ std::string vec_text(const Eigen::Vector3d& v) { return "[" + num(v.x()) + ", " 
 
 bool finite3(const Eigen::Vector3d& v) { return v.allFinite(); }
 
-std::string bad(const std::string& field, const std::string& value, const std::string& why) {
-  return field + " = " + value + ": " + why;
-}
 
 Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& w) {
   const Eigen::Vector3d a = std::abs(w.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
@@ -74,48 +72,48 @@ double segment_distance(const Eigen::Vector3d& p, const Eigen::Vector3d& a, cons
 // Validation
 
 std::string Rod::validate(const std::string& name) const {
-  if (!finite3(p0_world)) return bad(name + ".p0", vec_text(p0_world), "must be finite");
-  if (!finite3(p1_world)) return bad(name + ".p1", vec_text(p1_world), "must be finite");
-  if ((p1_world - p0_world).norm() < 1e-6) return bad(name + ".p1", vec_text(p1_world), "must differ from p0");
+  if (!finite3(p0_world)) return field_message(name + ".p0", vec_text(p0_world), "must be finite");
+  if (!finite3(p1_world)) return field_message(name + ".p1", vec_text(p1_world), "must be finite");
+  if ((p1_world - p0_world).norm() < 1e-6) return field_message(name + ".p1", vec_text(p1_world), "must differ from p0");
   if (!(radius > 0.0) || !std::isfinite(radius) || radius > 1.0)
-    return bad(name + ".radius", num(radius), "must be in (0, 1] m");
+    return field_message(name + ".radius", num(radius), "must be in (0, 1] m");
   return {};
 }
 
 std::string Leaf::validate(const std::string& name) const {
-  if (!finite3(base_world)) return bad(name + ".base", vec_text(base_world), "must be finite");
-  if (!finite3(stem_world)) return bad(name + ".stem", vec_text(stem_world), "must be finite");
-  if (!finite3(axis_world) || axis_world.norm() < 1e-9) return bad(name + ".axis", vec_text(axis_world), "must be a non-zero vector");
+  if (!finite3(base_world)) return field_message(name + ".base", vec_text(base_world), "must be finite");
+  if (!finite3(stem_world)) return field_message(name + ".stem", vec_text(stem_world), "must be finite");
+  if (!finite3(axis_world) || axis_world.norm() < 1e-9) return field_message(name + ".axis", vec_text(axis_world), "must be a non-zero vector");
   if (!finite3(normal_world) || normal_world.norm() < 1e-9)
-    return bad(name + ".normal", vec_text(normal_world), "must be a non-zero vector");
+    return field_message(name + ".normal", vec_text(normal_world), "must be a non-zero vector");
   const Eigen::Vector3d e = axis_world.normalized();
   if ((normal_world.normalized() - normal_world.normalized().dot(e) * e).norm() < 1e-3)
-    return bad(name + ".normal", vec_text(normal_world), "must not be parallel to axis");
-  if (!(length > 0.0) || length > 2.0) return bad(name + ".length", num(length), "must be in (0, 2] m");
-  if (!(width > 0.0) || width > 2.0) return bad(name + ".width", num(width), "must be in (0, 2] m");
+    return field_message(name + ".normal", vec_text(normal_world), "must not be parallel to axis");
+  if (!(length > 0.0) || length > 2.0) return field_message(name + ".length", num(length), "must be in (0, 2] m");
+  if (!(width > 0.0) || width > 2.0) return field_message(name + ".width", num(width), "must be in (0, 2] m");
   const double rho = 0.5 * std::hypot(length, width);
   if (!std::isfinite(curvature) || std::abs(curvature) * rho >= 0.9)
-    return bad(name + ".curvature", num(curvature), "must satisfy |curvature| * half-diagonal < 0.9 (at most " +
+    return field_message(name + ".curvature", num(curvature), "must satisfy |curvature| * half-diagonal < 0.9 (at most " +
                                                          num(0.9 / rho) + " 1/m for this blade)");
-  if (!(lobe >= 0.0 && lobe <= 0.6)) return bad(name + ".lobe", num(lobe), "must be in [0, 0.6]");
-  if (!(stem_radius >= 0.0 && stem_radius <= 0.05)) return bad(name + ".stem_radius", num(stem_radius), "must be in [0, 0.05] m");
-  if (!std::isfinite(phase)) return bad(name + ".phase", num(phase), "must be finite");
+  if (!(lobe >= 0.0 && lobe <= 0.6)) return field_message(name + ".lobe", num(lobe), "must be in [0, 0.6]");
+  if (!(stem_radius >= 0.0 && stem_radius <= 0.05)) return field_message(name + ".stem_radius", num(stem_radius), "must be in [0, 0.05] m");
+  if (!std::isfinite(phase)) return field_message(name + ".phase", num(phase), "must be finite");
   return {};
 }
 
 std::string Cluster::validate(const std::string& name) const {
-  if (!finite3(top_world)) return bad(name + ".top", vec_text(top_world), "must be finite");
-  if (!finite3(axis_world) || axis_world.norm() < 1e-9) return bad(name + ".axis", vec_text(axis_world), "must be a non-zero vector");
-  if (!(length > 0.0) || length > 2.0) return bad(name + ".length", num(length), "must be in (0, 2] m");
-  if (!(top_radius > 0.0) || top_radius > 1.0) return bad(name + ".top_radius", num(top_radius), "must be in (0, 1] m");
-  if (!(berry_radius > 0.0) || berry_radius > 0.1) return bad(name + ".berry_radius", num(berry_radius), "must be in (0, 0.1] m");
-  if (berries < 0 || berries > 2000) return bad(name + ".berries", std::to_string(berries), "must be in [0, 2000]");
+  if (!finite3(top_world)) return field_message(name + ".top", vec_text(top_world), "must be finite");
+  if (!finite3(axis_world) || axis_world.norm() < 1e-9) return field_message(name + ".axis", vec_text(axis_world), "must be a non-zero vector");
+  if (!(length > 0.0) || length > 2.0) return field_message(name + ".length", num(length), "must be in (0, 2] m");
+  if (!(top_radius > 0.0) || top_radius > 1.0) return field_message(name + ".top_radius", num(top_radius), "must be in (0, 1] m");
+  if (!(berry_radius > 0.0) || berry_radius > 0.1) return field_message(name + ".berry_radius", num(berry_radius), "must be in (0, 0.1] m");
+  if (berries < 0 || berries > 2000) return field_message(name + ".berries", std::to_string(berries), "must be in [0, 2000]");
   return {};
 }
 
 std::string Wind::validate() const {
-  if (!(amplitude >= 0.0 && amplitude <= 1.0)) return bad("wind.amplitude", num(amplitude), "must be in [0, 1] rad");
-  if (!(frequency >= 0.0 && frequency <= 50.0)) return bad("wind.frequency", num(frequency), "must be in [0, 50] Hz");
+  if (!(amplitude >= 0.0 && amplitude <= 1.0)) return field_message("wind.amplitude", num(amplitude), "must be in [0, 1] rad");
+  if (!(frequency >= 0.0 && frequency <= 50.0)) return field_message("wind.frequency", num(frequency), "must be in [0, 50] Hz");
   return {};
 }
 
@@ -134,17 +132,17 @@ std::string VineScene::validate() const {
     const std::string e = leaves[i].validate("leaves[" + std::to_string(i) + "]");
     if (!e.empty()) return e;
   }
-  if (leaves.size() > 1000) return bad("leaves", std::to_string(leaves.size()) + " leaves", "at most 1000");
+  if (leaves.size() > 1000) return field_message("leaves", std::to_string(leaves.size()) + " leaves", "at most 1000");
   if (std::string e = wind.validate(); !e.empty()) return e;
-  if (!(roi_radius > 0.0) || !std::isfinite(roi_radius)) return bad("roi_radius", num(roi_radius), "must be > 0 m");
-  if (!finite3(approach_start.eye_world)) return bad("approach_start.eye", vec_text(approach_start.eye_world), "must be finite");
+  if (!(roi_radius > 0.0) || !std::isfinite(roi_radius)) return field_message("roi_radius", num(roi_radius), "must be > 0 m");
+  if (!finite3(approach_start.eye_world)) return field_message("approach_start.eye", vec_text(approach_start.eye_world), "must be finite");
   if (approach_start.target_world && !finite3(*approach_start.target_world))
-    return bad("approach_start.target", vec_text(*approach_start.target_world), "must be finite");
-  if (approach_start.pose && !approach_start.pose->allFinite()) return bad("approach_start.pose", "(non-finite)", "must be finite");
+    return field_message("approach_start.target", vec_text(*approach_start.target_world), "must be finite");
+  if (approach_start.pose && !approach_start.pose->allFinite()) return field_message("approach_start.pose", "(non-finite)", "must be finite");
   if (!approach_start.pose) {
     const Eigen::Vector3d target = approach_start.target_world ? *approach_start.target_world : roi_center_world();
     if ((target - approach_start.eye_world).norm() < 1e-6)
-      return bad("approach_start.eye", vec_text(approach_start.eye_world), "must differ from the target");
+      return field_message("approach_start.eye", vec_text(approach_start.eye_world), "must differ from the target");
   }
   return {};
 }

@@ -9,8 +9,6 @@
 namespace unveil {
 
 namespace {
-// One wording for every validate() of the project (see control/params.hpp).
-std::string bad(const std::string& field, double value, const char* must) { return invalid_field(field, value, must); }
 
 StepResult held(const JointVector& q, const char* reason) {
   StepResult r;
@@ -35,17 +33,17 @@ std::string StepperParams::validate() const {
   for (int i = 0; i < 6; ++i) {
     const std::string j = "[" + std::to_string(i) + "]";
     if (!std::isfinite(max_joint_speed(i)) || max_joint_speed(i) <= 0.0)
-      return bad("max_joint_speed" + j, max_joint_speed(i), "finite and positive");
-    if (!std::isfinite(q_min(i))) return bad("q_min" + j, q_min(i), "finite");
-    if (!std::isfinite(q_max(i))) return bad("q_max" + j, q_max(i), "finite");
+      return invalid_field("max_joint_speed" + j, max_joint_speed(i), "finite and positive");
+    if (!std::isfinite(q_min(i))) return invalid_field("q_min" + j, q_min(i), "finite");
+    if (!std::isfinite(q_max(i))) return invalid_field("q_max" + j, q_max(i), "finite");
     if (q_max(i) - q_min(i) <= 2.0 * limit_margin)
-      return bad("q_max" + j, q_max(i), "larger than q_min + 2 limit_margin");
+      return invalid_field("q_max" + j, q_max(i), "larger than q_min + 2 limit_margin");
   }
-  if (!std::isfinite(limit_margin) || limit_margin < 0.0) return bad("limit_margin", limit_margin, "finite and >= 0");
+  if (!std::isfinite(limit_margin) || limit_margin < 0.0) return invalid_field("limit_margin", limit_margin, "finite and >= 0");
   if (!std::isfinite(singular_threshold) || singular_threshold <= 0.0)
-    return bad("singular_threshold", singular_threshold, "finite and positive");
-  if (!std::isfinite(damping_max) || damping_max <= 0.0) return bad("damping_max", damping_max, "finite and positive");
-  if (std::isnan(v_c2_timeout) || v_c2_timeout <= 0.0) return bad("v_c2_timeout", v_c2_timeout, "positive");
+    return invalid_field("singular_threshold", singular_threshold, "finite and positive");
+  if (!std::isfinite(damping_max) || damping_max <= 0.0) return invalid_field("damping_max", damping_max, "finite and positive");
+  if (std::isnan(v_c2_timeout) || v_c2_timeout <= 0.0) return invalid_field("v_c2_timeout", v_c2_timeout, "positive");
   return {};
 }
 

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "unveil/control/params.hpp"
 #include "unveil/control/persistent.hpp"
 #include "unveil/control/roi.hpp"
 
@@ -14,33 +15,19 @@ namespace unveil {
 const char* to_string(LowPassInput f) { return f == LowPassInput::u_c ? "u_c" : "v_c2"; }
 
 std::string TwoRateLoopParams::validate() const {
-  std::ostringstream os;
-  os.precision(17);
-  if (!std::isfinite(robot_period) || robot_period <= 0.0) {
-    os << "robot_period = " << robot_period << ": must be finite and positive";
-    return os.str();
-  }
-  if (!std::isfinite(low_pass_pole) || low_pass_pole >= 0.0) {
-    os << "low_pass_pole = " << low_pass_pole << ": must be finite and negative";
-    return os.str();
-  }
-  if (low_pass_input != LowPassInput::u_c && low_pass_input != LowPassInput::v_c2) return "low_pass_input: not u_c or v_c2";
-  if (!std::isfinite(standoff_depth) || standoff_depth < 0.0 || standoff_depth >= control.roi_radius) {
-    os << "standoff_depth = " << standoff_depth << ": must be in [0, roi_radius)";
-    return os.str();
-  }
-  if (!std::isfinite(limit_avoid_gain) || limit_avoid_gain < 0.0) {
-    os << "limit_avoid_gain = " << limit_avoid_gain << ": must be finite and >= 0";
-    return os.str();
-  }
-  if (!std::isfinite(upright_gain) || upright_gain < 0.0) {
-    os << "upright_gain = " << upright_gain << ": must be finite and >= 0";
-    return os.str();
-  }
-  if (!std::isfinite(standoff_gain) || standoff_gain <= 0.0) {
-    os << "standoff_gain = " << standoff_gain << ": must be finite and positive";
-    return os.str();
-  }
+  if (!std::isfinite(robot_period) || robot_period <= 0.0)
+    return invalid_field("robot_period", robot_period, "finite and positive");
+  if (!std::isfinite(low_pass_pole) || low_pass_pole >= 0.0)
+    return invalid_field("low_pass_pole", low_pass_pole, "finite and negative");
+  if (low_pass_input != LowPassInput::u_c && low_pass_input != LowPassInput::v_c2)
+    return field_message("low_pass_input", std::to_string(static_cast<int>(low_pass_input)), "must be u_c or v_c2");
+  if (!std::isfinite(standoff_depth) || standoff_depth < 0.0 || standoff_depth >= control.roi_radius)
+    return invalid_field("standoff_depth", standoff_depth, "in [0, roi_radius)");
+  if (!std::isfinite(limit_avoid_gain) || limit_avoid_gain < 0.0)
+    return invalid_field("limit_avoid_gain", limit_avoid_gain, "finite and >= 0");
+  if (!std::isfinite(upright_gain) || upright_gain < 0.0) return invalid_field("upright_gain", upright_gain, "finite and >= 0");
+  if (!std::isfinite(standoff_gain) || standoff_gain <= 0.0)
+    return invalid_field("standoff_gain", standoff_gain, "finite and positive");
   std::string e = control.validate();
   if (!e.empty()) return "control." + e;
   e = stepper.validate();

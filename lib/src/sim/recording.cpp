@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "unveil/control/params.hpp"
 #include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 
@@ -454,9 +455,9 @@ RecordingSetup parse_setup_json(const std::string& text, const std::string& name
 // ---- writer ----
 
 std::string RecordingOptions::validate() const {
-  if (frame_every < 1) return "frame_every = " + std::to_string(frame_every) + ": must be >= 1";
-  if (joints_every < 1) return "joints_every = " + std::to_string(joints_every) + ": must be >= 1";
-  if (!(checkpoint_s > 0.0)) return "checkpoint_s must be positive";
+  if (frame_every < 1) return field_message("frame_every", std::to_string(frame_every), "must be >= 1");
+  if (joints_every < 1) return field_message("joints_every", std::to_string(joints_every), "must be >= 1");
+  if (!(checkpoint_s > 0.0)) return invalid_field("checkpoint_s", checkpoint_s, "positive");
   return {};
 }
 

@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "unveil/control/params.hpp"
 #include "unveil/core/error.hpp"
 #include "unveil/robot/ur5e.hpp"
 #include "unveil/sim/paper_sim.hpp"
@@ -74,16 +75,8 @@ std::string fmt(double v) {
 }  // namespace
 
 std::string VineBenchParams::validate() const {
-  std::ostringstream os;
-  os.precision(17);
-  if (!std::isfinite(duration_s) || duration_s <= 0.0) {
-    os << "duration_s = " << duration_s << ": must be finite and positive";
-    return os.str();
-  }
-  if (latency_s && (!std::isfinite(*latency_s) || *latency_s < 0.0)) {
-    os << "latency_s = " << *latency_s << ": must be finite and >= 0";
-    return os.str();
-  }
+  if (!std::isfinite(duration_s) || duration_s <= 0.0) return invalid_field("duration_s", duration_s, "finite and positive");
+  if (latency_s && (!std::isfinite(*latency_s) || *latency_s < 0.0)) return invalid_field("latency_s", *latency_s, "finite and >= 0");
   return loop_config().validate();
 }
 

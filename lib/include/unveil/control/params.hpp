@@ -5,9 +5,22 @@
 
 namespace unveil {
 
-/// The message every validate() of the project gives for a bad field: "<field> = <value>: must be
-/// <must>", with the value printed to full precision.
-std::string invalid_field(const std::string& field, double value, const char* must);
+/// One way to write validate(), for every parameter struct of the project:
+///
+///     std::string validate() const;
+///
+/// returns "" when the values are usable, otherwise one line naming the first bad field, built by
+/// invalid_field() ("<field> = <value>: must be <must>", the value to full precision) or, for a
+/// value the module prints its own way (a count, a vector, a rounded number) or a requirement not
+/// phrased "must be ...", by field_message() ("<field> = <value>: <requirement>"). A struct that
+/// holds another returns the inner message unchanged, or prefixed with the member's name and a dot
+/// ("control.", "stepper.") where the inner field names alone would be ambiguous; an element of a
+/// list takes its name as an argument instead (`validate(const std::string& name)`, giving e.g.
+/// "canes[2].radius = ..."). Callers turn a non-empty message into an Error.
+std::string invalid_field(const std::string& field, double value, const std::string& must);
+
+/// "<field> = <value>: <requirement>", with `value` already formatted (see invalid_field()).
+std::string field_message(const std::string& field, const std::string& value, const std::string& requirement);
 
 struct ControlParams {
   double d_c = 1e-3;        ///< obstacle point radius d_c [m], eq. (6): r_hat = |p_hat - p_o| - d_c
