@@ -1,8 +1,9 @@
-// Realistic frames for `unveil bench` and the perception tests, rendered with the virtual
-// RealSense (render/realsense.hpp): a seeded vine scene, the camera `distance_m` from the stalk's
-// midpoint on the line towards the scene's approach start, looking at the stalk, so that the
-// leaves placed in front of the stalk partly occlude it. And the per-frame pipeline of the paper's
-// robot: undersample -> segment -> split -> pruned v_c2 (+ v_c1), eq. (1)-(11).
+/// @file
+/// Realistic frames for `unveil bench` and the perception tests, rendered with the virtual
+/// RealSense (render/realsense.hpp): a seeded vine scene, the camera `distance_m` from the stalk's
+/// midpoint on the line towards the scene's approach start, looking at the stalk, so that the
+/// leaves placed in front of the stalk partly occlude it. And the per-frame pipeline of the paper's
+/// robot: undersample -> segment -> split -> pruned v_c2 (+ v_c1), eq. (1)-(11).
 #pragma once
 #include <cstdint>
 
@@ -14,6 +15,7 @@
 
 namespace unveil {
 
+/// One benchmark frame: the rendered cloud, the ROI centre and the classified points.
 struct BenchFrame {
   Cloud full;                  ///< organized frame; label = the renderer's truth (1 on stalk pixels)
   Eigen::Vector3d p_r = Eigen::Vector3d::Zero();  ///< ROI centre in the camera frame [m]

@@ -1,5 +1,6 @@
-// The per-pair terms of the active-perception signal, eq. (5)-(9), for one OOI point p_i and one
-// obstacle point p_o, both in the camera frame. The sum over pairs, eq. (10)-(11), is in unveil.hpp.
+/// @file
+/// The per-pair terms of the active-perception signal, eq. (5)-(9), for one OOI point p_i and one
+/// obstacle point p_o, both in the camera frame. The sum over pairs, eq. (10)-(11), is in unveil.hpp.
 #pragma once
 #include "unveil/control/params.hpp"
 #include "unveil/control/types.hpp"

@@ -1,6 +1,7 @@
-// The two signal conditioners of the paper: a first-order low-pass filter on u_c (pole -10 in
-// the simulations of Section V, -2.5 on the robot of Section VI) and a sample-and-hold for v_c2,
-// which arrives at the camera rate while the robot runs at 2 ms.
+/// @file
+/// The two signal conditioners of the paper: a first-order low-pass filter on u_c (pole -10 in
+/// the simulations of Section V, -2.5 on the robot of Section VI) and a sample-and-hold for v_c2,
+/// which arrives at the camera rate while the robot runs at 2 ms.
 #pragma once
 #include "unveil/control/types.hpp"
 
@@ -14,8 +15,11 @@ class LowPassFilter {
   explicit LowPassFilter(double pole);
   /// Advances by dt >= 0 with the input x held over the step; returns the new output.
   const Twist& step(const Twist& x, double dt);
+  /// Sets the output (the filter's state) to y.
   void reset(const Twist& y = Twist::Zero()) { y_ = y; }
+  /// The current output y.
   const Twist& output() const { return y_; }
+  /// The pole a [1/s].
   double pole() const { return pole_; }
 
  private:
@@ -26,12 +30,15 @@ class LowPassFilter {
 /// Holds the last sample of a signal and the time it was taken.
 class SampleHold {
  public:
+  /// Holds `value`, sampled at time t.
   void set(const Twist& value, double t) { value_ = value; t_ = t; has_ = true; }
   /// The held value (zero before the first sample).
   const Twist& value() const { return value_; }
+  /// Whether a sample has been set since construction or clear().
   bool has_sample() const { return has_; }
   /// Age of the held sample at time t (+inf before the first sample).
   double age(double t) const;
+  /// Drops the held sample (value() is zero again).
   void clear() { value_.setZero(); has_ = false; }
 
  private:

@@ -1,5 +1,6 @@
-// Parameters of the control law, eq. (2)-(11). Defaults are the paper's experimental values
-// (Section VI): d_c = 1e-3 m, d_0 = 0.01 m, k = 0.05, k_p = k_o = 5, ROI radius 0.4 m.
+/// @file
+/// Parameters of the control law, eq. (2)-(11). Defaults are the paper's experimental values
+/// (Section VI): d_c = 1e-3 m, d_0 = 0.01 m, k = 0.05, k_p = k_o = 5, ROI radius 0.4 m.
 #pragma once
 #include <string>
 
@@ -9,6 +10,7 @@ namespace unveil {
 /// <must>", with the value printed to full precision.
 std::string invalid_field(const std::string& field, double value, const char* must);
 
+/// The parameters of eq. (2)-(11) and the two clamps that keep the twist finite.
 struct ControlParams {
   double d_c = 1e-3;        ///< obstacle point radius d_c [m], eq. (6): r_hat = |p_hat - p_o| - d_c
   double d_0 = 0.01;        ///< influence distance d_0 [m] of the barrier, eq. (6)-(8)

@@ -1,31 +1,32 @@
-// The persistent-unveil controller: the paper's u_c = v_c1 + v_c2, eq. (1), with four switchable
-// additions where the paper's law fails on varied vines (docs/controller.md gives the measurements):
-//
-//  1. A memory of the OOI (OoiMemory): OOI points seen in past frames, fused into voxels in the
-//     world frame through the arm's forward kinematics, bounded in size, and dropped when later
-//     frames see through them. Eq. (5)-(9) hold for any OOI point p_i, visible or not; the paper
-//     can use only the visible ones, so v_c2 = 0 once the camera loses the stalk (n = 0).
-//  2. A normalised v_c2 (occlusion_field): eq. (8)'s push direction for each (ray, obstacle) pair,
-//     weighted by the obstacle point's surface area and a bounded kernel of its distance to the
-//     ray instead of the barrier's unbounded speed of eq. (7), averaged over the remembered OOI
-//     voxels instead of summed over the visible points. Its size no longer grows with n, m or the
-//     sampling density (the paper's sum reaches 1e5-1e6 on a 5x frame), and it goes to zero as the
-//     neighbourhood of every OOI point clears. The camera translates along it, which is the
-//     translation eq. (9)-(11) induce for each pair (|p_i| / L u_ij), and eq. (3) keeps it centred.
-//  3. A stand-off (standoff_velocity and clearance_velocity): v_c1's translation, eq. (3), pulls
-//     the camera in only while it is outside the ROI; the addition pushes it back out when it is
-//     deeper than r - standoff_depth, so it settles on the ROI boundary, and the unveiling motion
-//     is kept tangential to the ROI sphere. A repulsion from the obstacle points nearer than
-//     clearance_zone keeps the camera (and a tool that follows it) clear of the leaves.
-//  4. A patience budget (PatienceState): after budget_s of unveiling the motion goes back to the
-//     best view seen (the most OOI points in a frame) and holds there, so the camera settles
-//     even where pushes balance (a stalk behind the middle of a leaf).
-//  5. A search along the ROI sphere (plan_view): where the local field of 2 stalls in a balance
-//     of pushes, candidate views on the ROI sphere are scored by how many remembered OOI voxels
-//     (and the stalk's line extended past them) they would see past the obstacle points of the
-//     last frames (ObstacleMap), and the camera moves, tangentially, to the best one.
-//
-// Eigen only, like the rest of control/.
+/// @file
+/// The persistent-unveil controller: the paper's u_c = v_c1 + v_c2, eq. (1), with four switchable
+/// additions where the paper's law fails on varied vines (docs/controller.md gives the measurements):
+///
+///  1. A memory of the OOI (OoiMemory): OOI points seen in past frames, fused into voxels in the
+///     world frame through the arm's forward kinematics, bounded in size, and dropped when later
+///     frames see through them. Eq. (5)-(9) hold for any OOI point p_i, visible or not; the paper
+///     can use only the visible ones, so v_c2 = 0 once the camera loses the stalk (n = 0).
+///  2. A normalised v_c2 (occlusion_field): eq. (8)'s push direction for each (ray, obstacle) pair,
+///     weighted by the obstacle point's surface area and a bounded kernel of its distance to the
+///     ray instead of the barrier's unbounded speed of eq. (7), averaged over the remembered OOI
+///     voxels instead of summed over the visible points. Its size no longer grows with n, m or the
+///     sampling density (the paper's sum reaches 1e5-1e6 on a 5x frame), and it goes to zero as the
+///     neighbourhood of every OOI point clears. The camera translates along it, which is the
+///     translation eq. (9)-(11) induce for each pair (|p_i| / L u_ij), and eq. (3) keeps it centred.
+///  3. A stand-off (standoff_velocity and clearance_velocity): v_c1's translation, eq. (3), pulls
+///     the camera in only while it is outside the ROI; the addition pushes it back out when it is
+///     deeper than r - standoff_depth, so it settles on the ROI boundary, and the unveiling motion
+///     is kept tangential to the ROI sphere. A repulsion from the obstacle points nearer than
+///     clearance_zone keeps the camera (and a tool that follows it) clear of the leaves.
+///  4. A patience budget (PatienceState): after budget_s of unveiling the motion goes back to the
+///     best view seen (the most OOI points in a frame) and holds there, so the camera settles
+///     even where pushes balance (a stalk behind the middle of a leaf).
+///  5. A search along the ROI sphere (plan_view): where the local field of 2 stalls in a balance
+///     of pushes, candidate views on the ROI sphere are scored by how many remembered OOI voxels
+///     (and the stalk's line extended past them) they would see past the obstacle points of the
+///     last frames (ObstacleMap), and the camera moves, tangentially, to the best one.
+///
+/// Eigen only, like the rest of control/.
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -55,6 +56,7 @@ struct PersistentParams {
   double v_max = 0.08;             ///< speed of the unveiling motion for a fully occluded stalk edge [m/s]
   double dead_zone = 0.02;         ///< |field| below this is taken as unveiled (no motion)
   // 3. Stand-off and clearance.
+  /// Use addition 3 (false: v_c1 of eq. (3) alone, no clearance push).
   bool standoff = true;
   double standoff_depth = 0.06;    ///< the camera settles between r - standoff_depth and r [m]
   double standoff_gain = 2.0;      ///< [1/s] of the outward push
@@ -64,10 +66,12 @@ struct PersistentParams {
   double clearance_zone = 0.12;    ///< obstacle points nearer than this push the camera away [m]
   double clearance_speed = 0.15;   ///< push at the clearance distance [m/s]
   // 4. Patience.
+  /// Use addition 4.
   bool patience = true;
   double budget_s = 7.0;           ///< unveiling time from the first detection before the hold [s]
   double hold_gain = 2.5;          ///< [1/s] towards the best view during the hold
   // 5. Search along the ROI sphere.
+  /// Use addition 5.
   bool search = true;
   double search_voxel = 0.005;     ///< voxel edge of the obstacle map [m]
   int search_frames = 8;           ///< frames the obstacle map keeps
@@ -86,8 +90,15 @@ struct PersistentParams {
 /// A camera's sampled depth image (row-major, z [m]; 0 or NaN: no return), for the memory's
 /// free-space test. fx, cx are those of the sampled grid (fx / every for column undersampling).
 struct DepthView {
+  ///@{
+  /// Size of the sampled grid [px].
   int width = 0, height = 0;
+  ///@}
+  ///@{
+  /// Focal lengths and principal point of the sampled grid [px].
   double fx = 0, fy = 0, cx = 0, cy = 0;
+  ///@}
+  /// Depth per sample, row-major [m].
   std::vector<float> z;
 };
 
@@ -95,6 +106,7 @@ struct DepthView {
 /// in the voxel). Deterministic: points come out in voxel order.
 class OoiMemory {
  public:
+  /// An empty memory with the voxel edge, bound and contradiction count of `params`.
   explicit OoiMemory(const PersistentParams& params = {});
   /// Adds the OOI points of a frame (camera frame at capture, pose T_world_cam from the joint
   /// state) and, when `depth` is given, counts a contradiction against every remembered voxel that
@@ -108,8 +120,11 @@ class OoiMemory {
   std::size_t seen_last() const { return seen_last_.size(); }
   /// The voxels an OOI point of the last update fell in, as keys (see contains()).
   const std::vector<std::tuple<long, long, long>>& seen_keys() const { return seen_last_; }
+  /// Whether the voxel with this key is remembered.
   bool contains(const std::tuple<long, long, long>& key) const { return voxels_.count(key) > 0; }
+  /// Voxels remembered.
   std::size_t size() const { return voxels_.size(); }
+  /// Forgets every voxel.
   void clear() { voxels_.clear(); }
 
  private:
@@ -174,7 +189,9 @@ struct PatienceState {
   double t_detect = -1.0;             ///< capture time of the first frame with an OOI point
   bool chosen = false;                ///< the best view has been chosen (the hold has begun)
   Eigen::Vector3d p_world_best = Eigen::Vector3d::Zero();  ///< camera position of the best view
+  /// One candidate for the best view.
   struct View {
+    /// Camera position of the frame, world frame.
     Eigen::Vector3d p_world_cam;
     std::vector<std::tuple<long, long, long>> seen;  ///< memory voxels it saw
     std::size_t n = 0;                                ///< OOI points it saw
@@ -193,11 +210,16 @@ struct PatienceState {
 /// Obstacle points of the last search_frames frames, voxelised in the world frame (addition 5).
 class ObstacleMap {
  public:
+  /// An empty map with the voxel edge and frame count of `params`.
   explicit ObstacleMap(const PersistentParams& params = {});
+  /// Adds a frame's obstacle points (camera frame, pose T_world_cam); the oldest frame beyond search_frames
+  /// leaves.
   void add_frame(const Points& obstacles_cam, const Eigen::Isometry3d& T_world_cam);
+  /// Whether the voxel of p_world holds an obstacle point of the kept frames.
   bool occupied(const Eigen::Vector3d& p_world) const;
   /// Nearest occupied voxel centre within `radius` of p_world (inf when none).
   double nearest(const Eigen::Vector3d& p_world, double radius) const;
+  /// Occupied voxels.
   std::size_t size() const { return count_.size(); }
 
  private:
@@ -210,6 +232,7 @@ class ObstacleMap {
 
 /// The views the search considers, and the one it chose.
 struct ViewPlan {
+  /// A target was chosen (false: no candidate was clear).
   bool valid = false;
   Eigen::Vector3d p_world_target = Eigen::Vector3d::Zero();  ///< chosen camera position
   double score_target = 0.0;   ///< share of the (extended) OOI points it would see
@@ -229,19 +252,30 @@ ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen:
 /// One frame of the persistent-unveil controller: v_c2 of additions 1-4 from the frame's
 /// classified points and the camera pose at capture.
 struct PersistentStep {
+  /// The controller's v_c2 for this frame (camera frame).
   Twist v_c2 = Twist::Zero();
+  /// The occlusion field of addition 2.
   OcclusionField field;
+  /// The search of addition 5 (valid when it ran).
   ViewPlan plan;
+  /// Nearest obstacle point of the frame [m] (clearance_velocity()).
   double nearest_obstacle = 0.0;
+  /// The patience budget has run out: the camera holds at the best view.
   bool holding = false;
+  /// The camera moves towards the view chosen by the search.
   bool searching = false;
+  /// Voxels in the OOI memory after this frame.
   std::size_t memory_size = 0;
 };
 /// The controller's state across frames.
 struct PersistentState {
+  /// A fresh state: empty memory and obstacle map, no detection yet.
   explicit PersistentState(const PersistentParams& params = {}) : memory(params), obstacles(params) {}
+  /// Addition 1.
   OoiMemory memory;
+  /// The obstacle map of addition 5.
   ObstacleMap obstacles;
+  /// Addition 4.
   PatienceState patience;
   Eigen::Vector3d approach_dir_world = Eigen::Vector3d::Zero();  ///< set at the first detection
   ViewPlan plan;  ///< the search's current target

@@ -1,4 +1,5 @@
-// ROI reaching and centring, eq. (2)-(4).
+/// @file
+/// ROI reaching and centring, eq. (2)-(4).
 #pragma once
 #include "unveil/control/params.hpp"
 #include "unveil/control/types.hpp"

@@ -1,4 +1,5 @@
-// Basic types of the control law. Eigen only: no PCL in this part of the API.
+/// @file
+/// Basic types of the control law. Eigen only: no PCL in this part of the API.
 #pragma once
 #include <Eigen/Core>
 #include <algorithm>
@@ -6,6 +7,8 @@
 #include <Eigen/Geometry>
 #include <vector>
 
+/// The unveil library: the control law of Papageorgiou et al. (u_c = v_c1 + v_c2, eq. (1)), the
+/// perception stages that classify a camera frame, the UR5e model and loop, and their I/O.
 namespace unveil {
 
 /// A camera body twist [v; w]: linear velocity first, then angular, both in the camera frame.
@@ -35,6 +38,7 @@ inline bool is_valid_xyz(double x, double y, double z) {
   const double ax = std::abs(x), ay = std::abs(y), az = std::abs(z);
   return (ax <= L) & (ay <= L) & (az <= L) & (std::max(ax, std::max(ay, az)) >= e);
 }
+/// is_valid_xyz() of the point's coordinates.
 inline bool is_valid_point(const Eigen::Vector3d& p) { return is_valid_xyz(p.x(), p.y(), p.z()); }
 
 }  // namespace unveil

@@ -1,4 +1,5 @@
-// Active perception v_c2, eq. (10)-(11), and the total control law u_c = v_c1 + v_c2, eq. (1).
+/// @file
+/// Active perception v_c2, eq. (10)-(11), and the total control law u_c = v_c1 + v_c2, eq. (1).
 #pragma once
 #include "unveil/control/params.hpp"
 #include "unveil/control/types.hpp"
@@ -7,6 +8,7 @@ namespace unveil {
 
 /// v_c2 and what went into it.
 struct UnveilResult {
+  /// v_c2 of eq. (11), camera body twist [v; w].
   Twist v_c2 = Twist::Zero();
   std::size_t n = 0;        ///< valid OOI points used
   std::size_t m = 0;        ///< valid obstacle points used
@@ -25,10 +27,15 @@ void accumulate_point_term(const Eigen::Vector3d& p_i, const Eigen::Vector3d& w_
 
 /// The whole twist of eq. (1).
 struct ControlOutput {
+  /// v_c1 of eq. (3).
   Twist v_c1 = Twist::Zero();
+  /// v_c2 of eq. (11).
   Twist v_c2 = Twist::Zero();
   Twist u_c = Twist::Zero();  ///< v_c1 + v_c2, eq. (1)
+  ///@{
+  /// The counts of UnveilResult: valid OOI points, valid obstacle points, contributing pairs.
   std::size_t n = 0, m = 0, pairs = 0;
+  ///@}
 };
 
 /// u_c = v_c1 + v_c2, eq. (1): v_c1 of eq. (3) for the ROI centre p_r (camera frame) plus an

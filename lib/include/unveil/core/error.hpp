@@ -1,4 +1,5 @@
-// The one exception type of the tools' I/O and parsing layers (never thrown on the control path).
+/// @file
+/// The one exception type of the tools' I/O and parsing layers (never thrown on the control path).
 #pragma once
 #include <stdexcept>
 #include <string>
@@ -12,7 +13,7 @@ class Error : public std::runtime_error {
 };
 
 /// User text (an argument, a YAML key or value) made safe to quote inside a one-line message:
-/// control characters become \n, \t, \r or \xNN, and text longer than 80 characters is cut there
+/// control characters become `\n`, `\t`, `\r` or `\xNN`, and text longer than 80 characters is cut there
 /// with "...". Printable text comes back unchanged.
 std::string quote_for_message(const std::string& text);
 

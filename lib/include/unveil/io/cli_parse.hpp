@@ -1,4 +1,5 @@
-// Strict parsing of the numbers and number lists given on the command line.
+/// @file
+/// Strict parsing of the numbers and number lists given on the command line.
 #pragma once
 #include <string>
 #include <vector>

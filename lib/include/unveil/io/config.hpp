@@ -1,4 +1,5 @@
-// YAML configuration files that map 1:1 onto the parameter structs.
+/// @file
+/// YAML configuration files that map 1:1 onto the parameter structs.
 #pragma once
 #include <Eigen/Core>
 #include <optional>

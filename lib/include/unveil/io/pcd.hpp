@@ -1,6 +1,7 @@
-// PCD in and out, for files and pipes ("-" is stdin / stdout). Reading validates the header and
-// the data size before PCL sees the bytes: PCL 1.13's reader crashes on empty files, random
-// bytes and truncated binary_compressed data.
+/// @file
+/// PCD in and out, for files and pipes ("-" is stdin / stdout). Reading validates the header and
+/// the data size before PCL sees the bytes: PCL 1.13's reader crashes on empty files, random
+/// bytes and truncated binary_compressed data.
 #pragma once
 #include <string>
 
@@ -11,7 +12,9 @@ namespace unveil {
 /// A cloud read from a PCD, with which of the optional fields the file had.
 struct PcdCloud {
   Cloud cloud;          ///< x y z always; rgb and label zero when the file lacks them
+  /// The file has an rgb (or rgba) field.
   bool has_rgb = false;
+  /// The file has a label field.
   bool has_label = false;
 };
 
@@ -24,6 +27,7 @@ PcdCloud read_pcd(const std::string& path);
 /// Parses an in-memory PCD; `name` is used in error messages. Same checks as read_pcd.
 PcdCloud parse_pcd(const std::string& bytes, const std::string& name);
 
+/// The DATA kinds of a PCD file.
 enum class PcdFormat { ascii, binary, binary_compressed };
 
 /// "ascii", "binary" or "binary_compressed"; throws Error naming `what` and the text otherwise.

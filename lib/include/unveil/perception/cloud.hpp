@@ -1,5 +1,6 @@
-// The one point type of the project: pcl::PointXYZRGBL (x y z rgb label), camera optical frame.
-// Label 1 marks an object-of-interest (OOI) point; any other value an obstacle point.
+/// @file
+/// The one point type of the project: pcl::PointXYZRGBL (x y z rgb label), camera optical frame.
+/// Label 1 marks an object-of-interest (OOI) point; any other value an obstacle point.
 #pragma once
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
@@ -10,9 +11,12 @@
 
 namespace unveil {
 
+/// A point: x y z [m] in the camera optical frame, packed rgb, label.
 using Point = pcl::PointXYZRGBL;
+/// A cloud of such points (organized as the camera gives it, or not).
 using Cloud = pcl::PointCloud<Point>;
 
+/// The label of an object-of-interest point.
 constexpr std::uint32_t kOoiLabel = 1;
 
 /// Finite coordinates and not exactly (0,0,0) (librealsense's mark for invalid depth).
@@ -22,9 +26,12 @@ inline bool is_valid(const Point& p) {
 
 /// The valid points of a labeled cloud, split into OOI (label 1) and obstacle points.
 struct LabeledPoints {
+  /// OOI points (label kOoiLabel) [m].
   Points ooi;
+  /// Obstacle points (every other label) [m].
   Points obstacles;
 };
+/// The valid points of `cloud`, in order, split by label.
 LabeledPoints split_by_label(const Cloud& cloud);
 
 }  // namespace unveil

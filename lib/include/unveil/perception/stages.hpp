@@ -1,12 +1,13 @@
-// The perception stages of the design card, each a function from a cloud to a cloud:
-//
-//   recorded or rendered frame -> undersample | voxel | crop | segment -> labeled cloud (label 1 = OOI)
-//
-// Every stage drops invalid points (NaN, infinite, exactly (0,0,0), see is_valid) and keeps the
-// rgb and label of the points it keeps. The output of every stage is an unorganized cloud
-// (height 1), in the input's point order (voxel: in voxel order). Stages that only keep or relabel
-// points take the cloud by value and work in place, so a caller that moves its cloud in pays no
-// copy. A Pipeline is a list of such callables. OpenMP splits the work over omp_get_max_threads().
+/// @file
+/// The perception stages of the design card, each a function from a cloud to a cloud:
+///
+///   recorded or rendered frame -> undersample | voxel | crop | segment -> labeled cloud (label 1 = OOI)
+///
+/// Every stage drops invalid points (NaN, infinite, exactly (0,0,0), see is_valid) and keeps the
+/// rgb and label of the points it keeps. The output of every stage is an unorganized cloud
+/// (height 1), in the input's point order (voxel: in voxel order). Stages that only keep or relabel
+/// points take the cloud by value and work in place, so a caller that moves its cloud in pays no
+/// copy. A Pipeline is a list of such callables. OpenMP splits the work over omp_get_max_threads().
 #pragma once
 #include <cstddef>
 #include <functional>
@@ -40,9 +41,17 @@ Cloud crop(Cloud in, double max_range_m);
 /// selected when all three channels are inside their ranges (inclusive); when hue_lo > hue_hi the
 /// hue range wraps through red: H >= hue_lo or H <= hue_hi.
 struct HsvThresholds {
+  ///@{
   int hue_lo = 170, hue_hi = 10;  ///< red, wrapping through 0 (brown cane sits at H ~ 10-20)
+  ///@}
+  ///@{
+  /// Saturation range, inclusive.
   int sat_lo = 120, sat_hi = 255;
+  ///@}
+  ///@{
+  /// Value (brightness) range, inclusive.
   int val_lo = 60, val_hi = 255;
+  ///@}
   /// Empty when usable; else one line naming the field and the bad value.
   std::string validate() const;
   /// Whether an OpenCV HSV triple (H 0-180) passes. Inline: it is called once per point.
@@ -52,14 +61,18 @@ struct HsvThresholds {
   }
 };
 
+/// The parameters of segment() and classify_frame().
 struct SegmentParams {
+  /// The colour of the object of interest.
   HsvThresholds hsv;
   /// The OOI detection range [m] (Section VI: 0.5 m): OOI-coloured points farther than this from
   /// the camera are not reported as OOI; they are dropped from the output. <= 0 or +inf: no limit.
   double ooi_range_m = 0.5;
+  /// Empty when usable; else one line naming the field and the bad value.
   std::string validate() const;
 };
 
+/// What segment() did, for the caller's diagnostics.
 struct SegmentStats {
   std::size_t ooi = 0;                 ///< points labeled 1 in the output
   std::size_t obstacles = 0;           ///< points labeled 0 in the output
@@ -82,22 +95,31 @@ void rgb_to_hsv(std::uint8_t r, std::uint8_t g, std::uint8_t b, int& h, int& s, 
 
 /// One stage of a pipeline: a named function from cloud to cloud.
 struct Stage {
+  /// Shown in timings and errors ("crop", "segment", ...).
   std::string name;
+  /// The stage itself.
   std::function<Cloud(Cloud)> run;
 };
 
 /// A list of stages applied in order: Pipeline{}.then(...).then(...).run(frame).
 class Pipeline {
  public:
+  /// Appends a stage `f` named `name`; returns *this.
   Pipeline& then(std::string name, std::function<Cloud(Cloud)> f) {
     stages_.push_back({std::move(name), std::move(f)});
     return *this;
   }
+  /// Appends undersample(every).
   Pipeline& then_undersample(int every);
+  /// Appends voxel(leaf_m).
   Pipeline& then_voxel(double leaf_m);
+  /// Appends crop(max_range_m).
   Pipeline& then_crop(double max_range_m);
+  /// Appends segment(params).
   Pipeline& then_segment(const SegmentParams& params = {});
+  /// Applies the stages in order to `in`.
   Cloud run(Cloud in) const;
+  /// The stages, in order.
   const std::vector<Stage>& stages() const { return stages_; }
 
  private:

@@ -1,9 +1,10 @@
-// The free-flying camera of the paper's appendix: a kinematic system whose position and
-// orientation are driven directly by the camera body twist v_c = [v; w] (Section III:
-// v = 0R_c' 0p_c_dot, S(w) = 0R_c' 0R_c_dot), with no robot in between.
-//
-// Frames: T_world_cam maps camera-frame coordinates to world coordinates,
-// p_world = R_world_cam p_cam + p_world_cam.
+/// @file
+/// The free-flying camera of the paper's appendix: a kinematic system whose position and
+/// orientation are driven directly by the camera body twist v_c = [v; w] (Section III:
+/// v = 0R_c' 0p_c_dot, S(w) = 0R_c' 0R_c_dot), with no robot in between.
+///
+/// Frames: T_world_cam maps camera-frame coordinates to world coordinates,
+/// p_world = R_world_cam p_cam + p_world_cam.
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -34,6 +35,7 @@ Pose se3_exp(const Twist& xi);
 class FreeCamera {
  public:
   FreeCamera() = default;
+  /// Starts at the pose T_world_cam.
   explicit FreeCamera(const Pose& T_world_cam) : T_world_cam_(T_world_cam) {}
 
   /// Holds the body twist v_c (camera frame) for dt >= 0: T_world_cam <- T_world_cam exp(v_c dt).
@@ -41,7 +43,9 @@ class FreeCamera {
   /// into smaller steps with the same twist gives the same pose up to rounding.
   void step(const Twist& v_c, double dt);
 
+  /// The current pose T_world_cam.
   const Pose& pose() const { return T_world_cam_; }
+  /// Moves the camera to T_world_cam.
   void set_pose(const Pose& T_world_cam) { T_world_cam_ = T_world_cam; }
 
  private:

@@ -1,16 +1,17 @@
-// The random scenes of Section V (preset `paper`) and the visibility model of the benchmark.
-//
-// Section V: five spherical obstacles with centres uniform in a cube of edge 0.5 m, a line-segment
-// OOI p_L(sigma) = p_0 + sigma (p_1 - p_0), sigma in [0, 1], the ROI centre p_r = (p_0 + p_1) / 2
-// with radius r = 3.262, the camera starting at 0p_c = 0 with 0R_c = [0 0 1; 1 0 0; 0 1 0].
-// The extracted paper lost minus signs; this preset reads them as documented in the paper's header:
-//   p_0 = [3 -0.1 0.6], p_1 = [3 0.1 1.4] (so that r = |p_r| + 0.1 holds), and the obstacle cube is
-//   centred on the line of sight to p_r, at [1.8 0 0.6] (the literal [1.8 0.7 0.1] never occludes).
-// Visibility: an OOI sample is visible when it lies in the camera's field of view (D435 colour,
-// 69 x 42 deg, a rectangular pyramid) and the segment camera -> point misses every obstacle sphere
-// of radius `visibility_radius`. That radius is calibrated (calibrate_visibility_radius) so that the
-// mean initial visible fraction is the paper's 48.09 %; the controller still sees each obstacle as
-// its centre point with d_c = 0.1, as in the paper.
+/// @file
+/// The random scenes of Section V (preset `paper`) and the visibility model of the benchmark.
+///
+/// Section V: five spherical obstacles with centres uniform in a cube of edge 0.5 m, a line-segment
+/// OOI p_L(sigma) = p_0 + sigma (p_1 - p_0), sigma in [0, 1], the ROI centre p_r = (p_0 + p_1) / 2
+/// with radius r = 3.262, the camera starting at 0p_c = 0 with 0R_c = [0 0 1; 1 0 0; 0 1 0].
+/// The extracted paper lost minus signs; this preset reads them as documented in the paper's header:
+///   p_0 = [3 -0.1 0.6], p_1 = [3 0.1 1.4] (so that r = |p_r| + 0.1 holds), and the obstacle cube is
+///   centred on the line of sight to p_r, at [1.8 0 0.6] (the literal [1.8 0.7 0.1] never occludes).
+/// Visibility: an OOI sample is visible when it lies in the camera's field of view (D435 colour,
+/// 69 x 42 deg, a rectangular pyramid) and the segment camera -> point misses every obstacle sphere
+/// of radius `visibility_radius`. That radius is calibrated (calibrate_visibility_radius) so that the
+/// mean initial visible fraction is the paper's 48.09 %; the controller still sees each obstacle as
+/// its centre point with d_c = 0.1, as in the paper.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -52,14 +53,19 @@ struct PaperPreset {
 
 /// One generated scene, in world coordinates.
 struct Scene {
+  /// The scene's index in the run.
   std::uint64_t index = 0;
   Points p_world_ooi;        ///< OOI samples
   Points p_world_obstacles;  ///< obstacle sphere centres
   Eigen::Vector3d p_world_roi = Eigen::Vector3d::Zero();  ///< ROI centre p_r
+  /// ROI radius r [m].
   double roi_radius = 0.0;
+  /// Camera pose at the start.
   Pose T_world_cam0;
+  /// Obstacle radius of the visibility test [m] (PaperPreset).
   double visibility_radius = 0.0;
   double tan_half_fov_x = 0.0;  ///< tan of half the horizontal FOV (+inf: unlimited)
+  /// tan of half the vertical FOV (+inf: unlimited).
   double tan_half_fov_y = 0.0;
 };
 
@@ -68,13 +74,16 @@ struct Scene {
 std::uint64_t scene_seed(std::uint64_t seed, std::uint64_t index);
 
 /// A small deterministic generator (splitmix64), identical on every platform (unlike the
-/// distributions of <random>, whose algorithms are implementation-defined).
+/// distributions of `<random>`, whose algorithms are implementation-defined).
 class SplitMix64 {
  public:
+  /// Starts from `state`.
   explicit SplitMix64(std::uint64_t state) : s_(state) {}
+  /// The next 64 random bits.
   std::uint64_t next();
   /// Uniform in [0, 1) with 53 random bits.
   double uniform01() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+  /// Uniform in [lo, hi).
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform01(); }
 
  private:
@@ -116,9 +125,12 @@ double visible_fraction(const Pose& T_world_cam, const Scene& scene);
 
 /// The radius of calibrate_visibility_radius and the mean it gives.
 struct Calibration {
+  /// The calibrated radius [m].
   double visibility_radius = 0.0;
   double initial_visible_mean = 0.0;  ///< mean initial visible fraction with that radius
+  /// Scenes the mean is taken over.
   std::size_t scenes = 0;
+  /// Bisection steps taken.
   int iterations = 0;
 };
 

@@ -1,8 +1,9 @@
-// The UR5e kinematic stepper: q_dot = J^+(q) u_c (Section III and VI of the paper), with the
-// safety a real arm needs around it (MoveIt Servo and ur_rtde are the references for behaviour):
-// damped least squares near singularities, one speed-scaling factor for all joints, position
-// limits with a margin, rejection of non-finite input, and dropping a stale v_c2.
-// No exceptions on this path: every call returns a StepResult with a status.
+/// @file
+/// The UR5e kinematic stepper: q_dot = J^+(q) u_c (Section III and VI of the paper), with the
+/// safety a real arm needs around it (MoveIt Servo and ur_rtde are the references for behaviour):
+/// damped least squares near singularities, one speed-scaling factor for all joints, position
+/// limits with a margin, rejection of non-finite input, and dropping a stale v_c2.
+/// No exceptions on this path: every call returns a StepResult with a status.
 #pragma once
 #include <cstdint>
 #include <string>
@@ -18,12 +19,15 @@ enum class StalePolicy {
   stop,              ///< hold the arm still until a fresh v_c2 arrives
 };
 
+/// The limits, damping and v_c2 timeout of the Stepper (UR5e values by default).
 struct StepperParams {
   /// Joint speed limit of every joint [rad/s]; UR5e: 180 deg/s on each joint.
   JointVector max_joint_speed = JointVector::Constant(3.14159265358979323846);
   /// Hard position limits [rad]: UR5e +-360 deg, the elbow +-180 deg in practice.
+  ///@{
   JointVector q_min = (JointVector() << -2, -2, -1, -2, -2, -2).finished() * 3.14159265358979323846;
   JointVector q_max = (JointVector() << 2, 2, 1, 2, 2, 2).finished() * 3.14159265358979323846;
+  ///@}
   /// Motion stops this far inside each hard limit [rad] (about 1.1 deg).
   double limit_margin = 0.02;
   /// Damped least squares: below this smallest singular value of J_cam the arm counts as near a
@@ -33,16 +37,19 @@ struct StepperParams {
   double damping_max = 0.04;
   /// v_c2 older than this is stale [s]: 3 camera periods at 15 fps (67 ms, Section VI).
   double v_c2_timeout = 0.2;
+  /// What happens when v_c2 is stale.
   StalePolicy stale_policy = StalePolicy::continue_on_v_c1;
 
   /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;
 };
 
+/// The outcome of a step, most important flag first (see StepResult::status).
 enum class StepStatus { ok, scaled, near_singularity, at_limit, invalid };
 /// "ok", "scaled", "near_singularity", "at_limit", "invalid".
 const char* to_string(StepStatus s);
 
+/// What one step did, and why.
 struct StepResult {
   /// The most important of the flags below: invalid > at_limit > near_singularity > scaled > ok.
   StepStatus status = StepStatus::ok;
@@ -61,12 +68,15 @@ struct StepResult {
   const char* reason = "";        ///< for invalid: which input was rejected (static text)
 };
 
+/// The kinematic stepper q_dot = J^+(q) u_c with the safety of the file comment.
 class Stepper {
  public:
   /// Does not validate: an invalid params set makes every step() return invalid (see validate()).
   explicit Stepper(Ur5e model = Ur5e(), StepperParams params = {});
 
+  /// The arm.
   const Ur5e& model() const { return model_; }
+  /// The limits and damping.
   const StepperParams& params() const { return params_; }
 
   /// One step: q_dot = J_cam^+(q) u_c with damped least squares, scaled to the speed limits,

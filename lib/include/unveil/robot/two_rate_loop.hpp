@@ -1,14 +1,15 @@
-// The two rates of Section VI as one loop object. Every robot cycle (2 ms):
-//   v_c1 = eq. (3) from the current FK, for the ROI centre given in the base (world) frame;
-//   v_c2 = the latest sample that has *arrived* (sample-and-hold), dropped when stale;
-//   u_c  = v_c1 + v_c2, eq. (1), low-pass filtered (pole a = -2.5 on the robot, Section VI):
-//          either the whole sum (LowPassInput::u_c) or only the held v_c2 before it is added
-//          (LowPassInput::v_c2; the paper motivates the filter by v_c2's discontinuity, Section IV-B);
-//   q   <- Stepper::step(q, u_c filtered, dt).
-// v_c2 comes at the camera rate (15 fps, ~67 ms) with a latency: submit_v_c2() records it with the
-// time its frame was captured and the time its computation finishes; it is used from that arrival
-// time on, and its age (for the stale timeout) counts from the capture time.
-// Nothing here throws once constructed; the closed-loop simulation drives it with step(t).
+/// @file
+/// The two rates of Section VI as one loop object. Every robot cycle (2 ms):
+///   v_c1 = eq. (3) from the current FK, for the ROI centre given in the base (world) frame;
+///   v_c2 = the latest sample that has *arrived* (sample-and-hold), dropped when stale;
+///   u_c  = v_c1 + v_c2, eq. (1), low-pass filtered (pole a = -2.5 on the robot, Section VI):
+///          either the whole sum (LowPassInput::u_c) or only the held v_c2 before it is added
+///          (LowPassInput::v_c2; the paper motivates the filter by v_c2's discontinuity, Section IV-B);
+///   q   <- Stepper::step(q, u_c filtered, dt).
+/// v_c2 comes at the camera rate (15 fps, ~67 ms) with a latency: submit_v_c2() records it with the
+/// time its frame was captured and the time its computation finishes; it is used from that arrival
+/// time on, and its age (for the stale timeout) counts from the capture time.
+/// Nothing here throws once constructed; the closed-loop simulation drives it with step(t).
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -28,8 +29,10 @@ enum class LowPassInput {
   u_c,   ///< the whole sum: sent = LPF(v_c1 + v_c2)
   v_c2,  ///< only the camera-rate term: sent = v_c1 + LPF(v_c2)
 };
+/// "u_c" or "v_c2".
 const char* to_string(LowPassInput f);
 
+/// The rates, filter, gains and optional additions of the two-rate loop.
 struct TwoRateLoopParams {
   double robot_period = 0.002;   ///< robot control cycle [s], Section VI
   double low_pass_pole = -2.5;   ///< pole a of the low-pass filter [1/s], Section VI
@@ -70,6 +73,7 @@ struct LoopStep {
   StepResult result;                                      ///< the stepper's result (q after the cycle)
 };
 
+/// The two-rate loop of the file comment: v_c1 every robot cycle, v_c2 as the camera delivers it.
 class TwoRateLoop {
  public:
   /// Starts at time t0 with the arm at q0, filter at rest and no v_c2 yet. Until the first v_c2
@@ -93,14 +97,19 @@ class TwoRateLoop {
   /// Advances by one robot period.
   LoopStep step() { return step(t_ + params_.robot_period); }
 
+  /// The loop's time [s].
   double time() const { return t_; }
+  /// The joint angles now [rad].
   const JointVector& q() const { return q_; }
+  /// The camera pose now, FK of q().
   Eigen::Isometry3d T_base_cam() const { return stepper_.model().fk_cam(q_); }
   /// The twist last sent to the stepper (LPF(u_c), or v_c1 + LPF(v_c2)).
   const Twist& u_c_filtered() const { return sent_; }
   /// The filter's state: LPF(u_c) or LPF(v_c2), as params().low_pass_input says.
   const Twist& filter_output() const { return filter_.output(); }
+  /// The loop's parameters.
   const TwoRateLoopParams& params() const { return params_; }
+  /// The stepper it drives.
   const Stepper& stepper() const { return stepper_; }
 
  private:

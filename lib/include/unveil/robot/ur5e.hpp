@@ -1,10 +1,11 @@
-// A kinematic UR5e: Universal Robots' published DH table, forward kinematics of the flange and
-// of the eye-in-hand camera, and the camera's geometric Jacobian. Eigen only.
-//
-// Frames and names (see docs/design.md): T_A_B maps coordinates in frame B to frame A, so
-// p_A = T_A_B * p_B. `base` is the DH base frame of the arm (the world frame {0} of the paper,
-// Section III), `flange` is the DH frame 6 (tool flange), `cam` is the camera optical frame
-// (z forward, x right, y down). Joint order base to wrist 3, radians.
+/// @file
+/// A kinematic UR5e: Universal Robots' published DH table, forward kinematics of the flange and
+/// of the eye-in-hand camera, and the camera's geometric Jacobian. Eigen only.
+///
+/// Frames and names (see docs/design.md): T_A_B maps coordinates in frame B to frame A, so
+/// p_A = T_A_B * p_B. `base` is the DH base frame of the arm (the world frame {0} of the paper,
+/// Section III), `flange` is the DH frame 6 (tool flange), `cam` is the camera optical frame
+/// (z forward, x right, y down). Joint order base to wrist 3, radians.
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -14,7 +15,9 @@
 
 namespace unveil {
 
+/// The six joint values of the arm, base to wrist 3 [rad] (or [rad/s]).
 using JointVector = Eigen::Matrix<double, 6, 1>;
+/// A 6 x 6 Jacobian of the arm.
 using Jacobian6 = Eigen::Matrix<double, 6, 6>;
 
 /// One row of a standard (distal) DH table: T_{i-1,i} = Rz(theta_i + q_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
@@ -42,11 +45,13 @@ Eigen::Isometry3d default_d435_mount();
 /// The six mount numbers of default_d435_mount(): x, y, z [m], rx, ry, rz [rad].
 std::array<double, 6> default_d435_mount_xyz_rotvec();
 
+/// The kinematic model: DH forward kinematics and the camera Jacobians, with a fixed camera mount.
 class Ur5e {
  public:
   /// T_flange_cam is the fixed flange-to-camera (optical frame) transform.
   explicit Ur5e(const Eigen::Isometry3d& T_flange_cam = default_d435_mount());
 
+  /// The flange-to-camera transform.
   const Eigen::Isometry3d& T_flange_cam() const { return T_flange_cam_; }
 
   /// The DH frames 0..6 in the base frame: frames[0] = identity, frames[6] = T_base_flange.

@@ -1,18 +1,19 @@
-// The closed loop of Section VI on the virtual rig: a UR5e (2 ms cycle) with an eye-in-hand
-// D435 approaches the mock vine, and the perception pipeline (undersample 5x, segment, prune, v_c2)
-// turns every camera frame (15 fps) into the active-perception twist v_c2, eq. (5)-(11), which the
-// robot adds to the ROI reaching and centring twist v_c1, eq. (2)-(4), as u_c = v_c1 + v_c2, eq. (1).
-//
-//   every 2 ms     : v_c1 from FK at the current joints (TwoRateLoop), held v_c2 low-passed (-2.5),
-//                    DLS stepper with the joint speed and position limits;
-//   every 1/15 s   : the camera renders from the pose at that cycle (the capture time), with the
-//                    leaves where the wind has them at that time; the pipeline runs on the frame;
-//                    its v_c2 arrives capture + measured compute time later and is held
-//                    (V2Rate::paper), or it is recomputed every cycle from the latest frame's
-//                    classified points moved into the current camera frame (V2Rate::every_cycle).
-//
-// Frames: `world` is the scene frame (z up, vine_scene.hpp); `base` the UR5e DH base frame, placed
-// in the world by T_world_base; `cam` the camera optical frame (z forward, x right, y down).
+/// @file
+/// The closed loop of Section VI on the virtual rig: a UR5e (2 ms cycle) with an eye-in-hand
+/// D435 approaches the mock vine, and the perception pipeline (undersample 5x, segment, prune, v_c2)
+/// turns every camera frame (15 fps) into the active-perception twist v_c2, eq. (5)-(11), which the
+/// robot adds to the ROI reaching and centring twist v_c1, eq. (2)-(4), as u_c = v_c1 + v_c2, eq. (1).
+///
+///   every 2 ms     : v_c1 from FK at the current joints (TwoRateLoop), held v_c2 low-passed (-2.5),
+///                    DLS stepper with the joint speed and position limits;
+///   every 1/15 s   : the camera renders from the pose at that cycle (the capture time), with the
+///                    leaves where the wind has them at that time; the pipeline runs on the frame;
+///                    its v_c2 arrives capture + measured compute time later and is held
+///                    (V2Rate::paper), or it is recomputed every cycle from the latest frame's
+///                    classified points moved into the current camera frame (V2Rate::every_cycle).
+///
+/// Frames: `world` is the scene frame (z up, vine_scene.hpp); `base` the UR5e DH base frame, placed
+/// in the world by T_world_base; `cam` the camera optical frame (z forward, x right, y down).
 #pragma once
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -42,8 +43,11 @@ enum class V2Rate {
 /// (memory of the OOI, normalised v_c2, stand-off and clearance, patience).
 enum class VineController { paper, reach_only, persistent };
 
+///@{
+/// The name of a rate or controller, as parse_v2_rate() and parse_vine_controller() read it.
 const char* to_string(V2Rate r);
 const char* to_string(VineController c);
+///@}
 /// "paper" / "every-cycle"; throws Error naming `what` and the text otherwise.
 V2Rate parse_v2_rate(const std::string& text, const std::string& what = "--rate");
 /// "paper" / "reach-only" / "persistent-unveil"; throws Error naming `what` and the text otherwise.
@@ -58,6 +62,7 @@ struct VinePipelineParams {
   double ooi_range_m = 0.5;
   ControlParams control;  ///< d_c, d_0, k and the clamps of eq. (5)-(11)
   int threads = 0;        ///< OpenMP threads of segmentation and v_c2 (0: all)
+  /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;
 };
 
@@ -85,9 +90,15 @@ struct ClampShare {
   Twist v_c2_lever = Twist::Zero();    ///< only pairs with |p_hat - p_i| < lever_min
   Twist v_c2_clamped = Twist::Zero();  ///< pairs with either clamp
   /// |w_ij| summed over the pairs of each group: the share of the push, independent of cancellation.
+  ///@{
   double w_sum = 0.0, w_sum_r_hat = 0.0, w_sum_lever = 0.0, w_sum_clamped = 0.0;
+  ///@}
+  ///@{
+  /// Valid OOI points, contributing pairs, and the pairs at r_hat_min, at lever_min and at either.
   std::size_t n = 0, pairs = 0, r_hat_clamped = 0, lever_clamped = 0, either_clamped = 0;
+  ///@}
 };
+/// The ClampShare of one classified frame (camera frame), by brute force over every pair.
 ClampShare clamp_share(const Points& ooi, const Points& obstacles, const ControlParams& control);
 
 /// The default placement of the UR5e base in the vine world: on a table beside the approach, so
@@ -108,10 +119,13 @@ ControlParams vine_control_params();
 /// The vine loop's two-rate parameters: 2 ms, pole -2.5 on v_c2 only, vine_control_params().
 TwoRateLoopParams vine_loop_params();
 
+/// The closed loop of Section VI on the virtual rig: rates, controller, camera and arm set-up.
 struct VineLoopConfig {
   double duration_s = 10.0;   ///< simulated time [s]
   double camera_fps = 15.0;   ///< Section VI: 15 fps
+  /// When v_c2 is computed.
   V2Rate rate = V2Rate::paper;
+  /// Which controller drives the camera.
   VineController controller = VineController::paper;
   /// 2 ms cycle, pole -2.5 on v_c2 only (v_c1 of eq. (3) is continuous and goes to the stepper
   /// unfiltered; filtering it made the fast approach overshoot the ROI by 0.17 m, into the leaves),
@@ -128,7 +142,9 @@ struct VineLoopConfig {
   RenderParams render;        ///< D435 intrinsics and noise; time_s is set by the loop
   /// Fixed v_c2 latency [s] instead of the measured pipeline time (deterministic runs).
   std::optional<double> latency_s;
+  /// Pose of the arm's base in the vine world.
   Eigen::Isometry3d T_world_base = default_T_world_base();
+  /// Camera mount on the flange.
   Eigen::Isometry3d T_flange_cam = default_d435_mount();
   std::optional<JointVector> q0;  ///< start joints; else IK to the scene's approach start
   /// Saturation of v_c2 before it is added to v_c1 (not in the paper; see docs/results.md): v_c2 is
@@ -142,25 +158,34 @@ struct VineLoopConfig {
   /// whose v_c2 is bounded by construction and not saturated).
   PersistentParams persistent;
   /// Settling: distance to the ROI centre at most r + settle_tol_m and theta below settle_theta.
+  ///@{
   double settle_tol_m = 0.005;
   double settle_theta_rad = 0.05;
+  ///@}
   /// Ground truth (visible fraction) of the stalk at full resolution at the first detection and
   /// at the end (one extra render each); the per-frame truth is on the rendered pixels.
   bool full_truth = true;
   /// Camera outages [t0, t1) [s]: frames due in them are never delivered (a dropped stream), so
   /// the held v_c2 goes stale after the stepper's timeout and is picked up again by the next frame.
   std::vector<std::pair<double, double>> camera_outages;
+  /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;
 };
 
 /// One robot cycle, for the recorder. Pose and twists are those the cycle computed v_c1 with.
 struct CycleRecord {
   double t = 0.0;  ///< start of the cycle (the pose's time) [s]
+  /// Joint angles at the start of the cycle [rad].
   JointVector q = JointVector::Zero();
+  /// Camera pose at the start of the cycle.
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
   double distance_m = 0.0;  ///< |p_cam_roi|
   double theta_rad = 0.0;   ///< eq. (4)
+  ///@{
+  /// v_c1 of eq. (3), the held v_c2, u_c = v_c1 + v_c2 of eq. (1), and the twist sent to the stepper
+  /// (LoopStep).
   Twist v_c1 = Twist::Zero(), v_c2 = Twist::Zero(), u_c = Twist::Zero(), u_c_filtered = Twist::Zero();
+  ///@}
   JointVector qdot = JointVector::Zero();  ///< applied over the cycle
   bool capture = false;     ///< a frame was captured at this cycle
 };
@@ -170,31 +195,52 @@ struct FrameRecord {
   int index = 0;            ///< camera frame number from 0
   double t_capture = 0.0;   ///< [s], a robot cycle start
   double t_arrival = 0.0;   ///< when its v_c2 is used from [s]
+  /// Joint angles at capture [rad].
   JointVector q = JointVector::Zero();
+  /// Camera pose at capture.
   Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
   const Cloud* frame = nullptr;  ///< the undersampled frame (organized, camera frame, rgb, truth label)
+  /// What the pipeline made of the frame (v_c2 and the classified points).
   const PipelineResult* pipeline = nullptr;
   GroundTruth truth;        ///< on the rendered pixels
+  /// Time the virtual camera took to render the frame [ms].
   double render_ms = 0.0;
 };
 
+/// Receives every robot cycle and camera frame of run_vine_loop() (RecordingWriter is one).
 struct VineLoopObserver {
+  /// Virtual: observers are used through this base.
   virtual ~VineLoopObserver() = default;
+  /// Called at the end of every robot cycle; does nothing by default.
   virtual void on_cycle(const CycleRecord&) {}
+  /// Called for every delivered camera frame, after the pipeline; does nothing by default.
   virtual void on_frame(const FrameRecord&) {}
 };
 
 /// The run's figures of merit (summary.json).
 struct VineSummary {
+  ///@{
+  /// The controller and the v_c2 rate, by name.
   std::string controller, rate;
+  ///@}
+  /// Simulated time [s].
   double duration_s = 0.0;
+  /// ROI radius r [m].
   double roi_radius_m = 0.0;
+  /// ROI centre, world frame [m].
   Eigen::Vector3d roi_center_world = Eigen::Vector3d::Zero();
+  ///@{
+  /// Distance from the camera to the ROI centre at the start and at the end [m].
   double start_distance_m = 0.0, final_distance_m = 0.0;
+  ///@}
+  ///@{
+  /// Centring angle theta of eq. (4) at the start and at the end [rad].
   double start_theta_rad = 0.0, final_theta_rad = 0.0;
+  ///@}
   long visible_first_detection = 0;  ///< OOI points the pipeline found in the first frame with any
   long visible_final = 0;            ///< ... in the last frame
   double visible_final_mean_1s = 0.0;  ///< mean over the frames of the last second
+  /// Most OOI points the pipeline found in one frame.
   long visible_max = 0;
   double first_detection_visible_fraction = 0.0;  ///< truth (full resolution) at first detection
   double final_visible_fraction = 0.0;            ///< truth (full resolution) at the end
@@ -202,26 +248,45 @@ struct VineSummary {
   double time_detection_s = -1.0;  ///< capture time of the first frame with an OOI point (-1: never)
   double time_roi_s = -1.0;        ///< first cycle with distance <= r + settle_tol (-1: never)
   double time_settle_s = -1.0;     ///< from then on inside r + tol and theta < settle_theta (-1: never)
+  ///@{
+  /// Pipeline time per frame: maximum, median and 99th percentile, and the longest render [ms].
   double max_pipeline_ms = 0.0, median_pipeline_ms = 0.0, p99_pipeline_ms = 0.0, max_render_ms = 0.0;
+  ///@}
   double max_every_cycle_ms = 0.0;  ///< every-cycle mode: worst per-cycle v_c2 time
+  /// Camera frames delivered.
   int frames = 0;
   int frames_dropped = 0;  ///< frames due in a camera outage (not delivered)
+  /// Robot cycles run.
   long cycles = 0;
+  /// Wall-clock time of the run [s].
   double wall_s = 0.0;
   double max_joint_speed_ratio = 0.0;  ///< max over cycles and joints of |qdot_i| / limit_i
   double min_limit_margin_rad = 0.0;   ///< min over cycles and joints of the distance to q_min/q_max
   bool limits_ok = true;               ///< speed ratio <= 1 and every q inside [q_min, q_max]
   int v_c2_saturated_frames = 0;       ///< frames whose v_c2 was scaled down by the saturation
+  ///@{
   double max_raw_v_c2_linear = 0.0, max_raw_v_c2_angular = 0.0;  ///< before the saturation
+  ///@}
+  ///@{
+  /// Robot cycles whose step was speed-scaled, near a singularity, at a joint limit, or without a fresh v_c2.
   long scaled_cycles = 0, singular_cycles = 0, limit_cycles = 0, stale_cycles = 0;
+  ///@}
+  ///@{
+  /// Contributing pairs, and those at r_hat_min and at lever_min, summed over the frames.
   std::size_t pairs_total = 0, r_hat_clamped_total = 0, lever_clamped_total = 0;
+  ///@}
+  ///@{
+  /// Joint angles at the start and at the end [rad].
   JointVector q0 = JointVector::Zero(), q_final = JointVector::Zero();
+  ///@}
   /// persistent-unveil: remembered OOI voxels at the end, frames in the hold, nearest obstacle point
   /// seen by the pipeline over the run [m] (inf: none).
+  ///@{
   long memory_voxels_final = 0;
   int hold_frames = 0;
   int search_frames = 0;  ///< frames moving towards a view chosen by the search
   double min_obstacle_distance_m = 0.0;
+  ///@}
 };
 
 /// Runs the loop on `scene`. The observer, if any, sees every cycle and every frame.
