@@ -26,6 +26,8 @@ add_subdirectory(lib)
 # In the build tree only the tool includes it; installed, it sits beside the other headers.
 configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/unveil/version.hpp @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/include/unveil/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/unveil)
+# The API reference's Doxygen configuration, with the version above: `./unveil.sh docs` runs it.
+configure_file(cmake/Doxyfile.in ${PROJECT_BINARY_DIR}/Doxyfile @ONLY)
 if(UNVEIL_BUILD_APPS)
   add_subdirectory(apps)
   target_include_directories(unveil_cli PRIVATE ${PROJECT_BINARY_DIR}/include)

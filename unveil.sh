@@ -5,11 +5,14 @@
 #   ./unveil.sh demo    install, build, run the main job on the default data in data/
 #   ./unveil.sh test    install, build, run every test through ctest
 #   ./unveil.sh build   install and build only
+#   ./unveil.sh docs    install, configure, build the API reference of the public headers with
+#                       Doxygen into build/docs/html/; fails on any Doxygen warning
 set -euo pipefail
 cd "$(dirname "$0")"
 
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libpcl-dev libopencv-dev libflann-dev
           libboost-dev libomp-dev catch2 libcli11-dev libyaml-cpp-dev nlohmann-json3-dev python3-matplotlib)
+PACKAGES+=(doxygen)  # ./unveil.sh docs
 BUILD_DIR=${UNVEIL_BUILD_DIR:-build}
 JOBS=$(nproc 2>/dev/null || echo 2)
 
@@ -87,8 +90,28 @@ PY
     echo "figures: out/demo/fig7_views.png fig8a_path.png fig8b_visible.png fig9_distance.png (and the same in out/demo-paper/)" >&2
     echo "summary: out/demo/summary.json; recording: out/demo/frames/, joints.csv, twists.csv (unveil replay out/demo)" >&2
     ;;
+  docs)
+    # The API reference of lib/include/unveil/ (Doxyfile configured by CMake from cmake/Doxyfile.in).
+    # Every Doxygen warning fails it: an undocumented public name, a broken reference, a bad comment.
+    install_missing
+    # Configuring writes the Doxyfile; its output (PCL's notes on stderr) is shown only on failure.
+    configure=(cmake -S . -B "$BUILD_DIR")
+    grep -qs '^UNVEIL_WERROR:BOOL=ON$' "$BUILD_DIR/CMakeCache.txt" ||
+      configure+=(-DCMAKE_BUILD_TYPE=Release -DUNVEIL_WERROR=ON)
+    out=$("${configure[@]}" 2>&1) || { echo "$out" >&2; exit 1; }
+    rm -rf "$BUILD_DIR/docs" && mkdir -p "$BUILD_DIR/docs"
+    status=0
+    doxygen "$BUILD_DIR/Doxyfile" || status=$?
+    warnings=$(grep -c . "$BUILD_DIR/docs/warnings.log" || true)
+    if [[ $status -ne 0 || $warnings -ne 0 ]]; then
+      cat "$BUILD_DIR/docs/warnings.log" >&2
+      echo "unveil.sh docs: $warnings Doxygen warnings (doxygen exit status $status)" >&2
+      exit 1
+    fi
+    echo "API reference: $BUILD_DIR/docs/html/index.html (0 Doxygen warnings)" >&2
+    ;;
   *)
-    echo "usage: ./unveil.sh demo|test|test-asan|build" >&2
+    echo "usage: ./unveil.sh demo|test|test-asan|build|docs" >&2
     exit 2
     ;;
 esac
