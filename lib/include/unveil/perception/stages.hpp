@@ -95,7 +95,7 @@ void rgb_to_hsv(std::uint8_t r, std::uint8_t g, std::uint8_t b, int& h, int& s, 
 
 /// One stage of a pipeline: a named function from cloud to cloud.
 struct Stage {
-  /// Shown in timings and errors ("crop", "segment", ...).
+  /// The stage's name: "undersample", "voxel", "crop" and "segment" for the built-in stages.
   std::string name;
   /// The stage itself.
   std::function<Cloud(Cloud)> run;
@@ -109,13 +109,13 @@ class Pipeline {
     stages_.push_back({std::move(name), std::move(f)});
     return *this;
   }
-  /// Appends undersample(every).
+  /// Appends undersample(every); throws Error now unless every >= 1.
   Pipeline& then_undersample(int every);
   /// Appends voxel(leaf_m).
   Pipeline& then_voxel(double leaf_m);
   /// Appends crop(max_range_m).
   Pipeline& then_crop(double max_range_m);
-  /// Appends segment(params).
+  /// Appends segment(params); throws Error now on bad params.
   Pipeline& then_segment(const SegmentParams& params = {});
   /// Applies the stages in order to `in`.
   Cloud run(Cloud in) const;
