@@ -15,10 +15,12 @@
 #include "unveil/robot/ur5e.hpp"
 
 namespace {
-// Distance [m] from the camera to p_cam and the angle [rad] between the optical axis and p_cam.
+// The angle [rad] between the optical axis (camera z) and the direction to p_cam (camera frame).
+double off_axis(const Eigen::Vector3d& p_cam) { return std::acos(std::clamp(p_cam.z() / p_cam.norm(), -1.0, 1.0)); }
+
 void describe(const char* when, const Eigen::Vector3d& p_cam) {
-  const double angle = std::acos(std::clamp(p_cam.z() / p_cam.norm(), -1.0, 1.0));
-  std::printf("%s: distance to the ROI centre %.3f m, off the optical axis by %.3f rad\n", when, p_cam.norm(), angle);
+  std::printf("%s: distance to the ROI centre %.3f m, off the optical axis by %.3f rad\n", when, p_cam.norm(),
+              off_axis(p_cam));
 }
 }  // namespace
 
@@ -35,7 +37,7 @@ int main() {
 
   const double camera_period = 1.0 / 15.0, latency = 0.03;
   double next_capture = 0.0;
-  int frames = 0, limited_cycles = 0;
+  int frames = 0, cycles = 0, scaled_cycles = 0;
   while (loop.time() < 1.0 - 1e-9) {
     if (loop.time() >= next_capture) {  // a frame is captured now; its v_c2 arrives `latency` later
       loop.submit_v_c2(unveil::Twist::Zero(), next_capture, next_capture + latency);
@@ -47,14 +49,14 @@ int main() {
       std::printf("the stepper rejected a cycle: %s\n", step.result.reason);
       return 1;
     }
-    limited_cycles += step.result.scaled ? 1 : 0;
+    ++cycles;
+    scaled_cycles += step.result.scaled ? 1 : 0;  // slowed down to respect the joint speed limits
   }
 
   const Eigen::Vector3d p_end = loop.T_base_cam().inverse() * p_base_roi;
   describe("after 1 s", p_end);
-  std::printf("%d camera frames, %d of 500 cycles speed-scaled to the joint limits\n", frames, limited_cycles);
-  const auto angle = [](const Eigen::Vector3d& p) { return std::acos(std::clamp(p.z() / p.norm(), -1.0, 1.0)); };
-  const bool ok = p_end.norm() < p_start.norm() && angle(p_end) < angle(p_start);
+  std::printf("%d camera frames, %d robot cycles (%d of them speed-scaled)\n", frames, cycles, scaled_cycles);
+  const bool ok = p_end.norm() < p_start.norm() && off_axis(p_end) < off_axis(p_start);
   std::printf("closer to the ROI and better centred: %s\n", ok ? "ok" : "FAILED");
   return ok ? 0 : 1;
 }
