@@ -196,149 +196,200 @@ Eigen::Vector3d move_to_see_velocity(const Scene& s, const Pose& T, const SimPar
 
 }  // namespace
 
-SceneResult run_scene(const Scene& scene, SimController controller, const SimParams& prm,
-                      std::vector<TrajectorySample>* trajectory, double record_period,
-                      std::vector<char>* final_mask) {
-  const std::string err = prm.validate();
-  if (!err.empty()) throw std::invalid_argument("sim parameters: " + err);
-  SceneResult res;
-  res.index = scene.index;
-  const std::size_t n_ooi = scene.p_world_ooi.size();
-  const double n_ooi_d = static_cast<double>(std::max<std::size_t>(n_ooi, 1));
+namespace {
 
-  FreeCamera cam(scene.T_world_cam0);
-  LowPassFilter filter(prm.pole);
-  VisibilityTracker vis(scene);
-  const ControlParams& cp = prm.control;
-  const double decay = std::exp(prm.pole * prm.dt);
-  const double mean_weight = (decay - 1.0) / (prm.pole * prm.dt);  // mean of exp(a s) over the step / 1
+/// One Section V run: the state shared by its steps (the held term, the Heun step, the end).
+class SceneRun {
+ public:
+  SceneRun(const Scene& scene, SimController controller, const SimParams& prm, std::vector<TrajectorySample>* trajectory,
+           double record_period);
+  SceneResult run(std::vector<char>* final_mask);
 
-  const double ramp_weight = (1.0 - mean_weight) / (1.0 - decay);  // -> 1/2 as dt -> 0
+ private:
+  void record(const Pose& T, double frac);
+  void update_held(const Pose& T, bool set_changed);
+  void paper_v_c2(const Pose& T);
+  bool integrate(const Pose& T, Twist u1, std::size_t step);
+  void finish(std::vector<char>* final_mask);
+
+  const Scene& scene_;
+  const SimController controller_;
+  const SimParams& prm_;
+  std::vector<TrajectorySample>* trajectory_;
+  const double record_period_;
+  SceneResult res_;
+  const std::size_t n_ooi_;
+  const double n_ooi_d_;
+  FreeCamera cam_;
+  LowPassFilter filter_;
+  VisibilityTracker vis_;
+  const ControlParams& cp_;
+  const double decay_, mean_weight_, ramp_weight_;
   // v_c2 (or move-to-see's velocity) held in the world frame, and where v_c2 was evaluated.
-  Twist held_world = Twist::Zero();
-  Eigen::Vector3d c_v2 = Eigen::Vector3d::Zero();
-  double v2_tol = -1.0;  // < 0: evaluate at the next step
-  Points ooi_cam, obs_cam;
-  ooi_cam.reserve(n_ooi);
-  obs_cam.reserve(scene.p_world_obstacles.size());
+  Twist held_world_ = Twist::Zero();
+  Eigen::Vector3d c_v2_ = Eigen::Vector3d::Zero();
+  double v2_tol_ = -1.0;  // < 0: evaluate at the next step
+  Points ooi_cam_, obs_cam_;
+  double t_mts_ = -1e9;
+  double t_ = 0.0;
+  double below_since_ = 0.0;  // the filtered twist starts at 0, below the thresholds
+  bool below_ = true;
+  double next_record_ = 0.0;
+};
 
-  double t_mts = -1e9;
+SceneRun::SceneRun(const Scene& scene, SimController controller, const SimParams& prm,
+                   std::vector<TrajectorySample>* trajectory, double record_period)
+    : scene_(scene),
+      controller_(controller),
+      prm_(prm),
+      trajectory_(trajectory),
+      record_period_(record_period),
+      n_ooi_(scene.p_world_ooi.size()),
+      n_ooi_d_(static_cast<double>(std::max<std::size_t>(scene.p_world_ooi.size(), 1))),
+      cam_(scene.T_world_cam0),
+      filter_(prm.pole),
+      vis_(scene),
+      cp_(prm.control),
+      decay_(std::exp(prm.pole * prm.dt)),
+      mean_weight_((decay_ - 1.0) / (prm.pole * prm.dt)),  // mean of exp(a s) over the step / 1
+      ramp_weight_((1.0 - mean_weight_) / (1.0 - decay_)) {  // -> 1/2 as dt -> 0
+  res_.index = scene.index;
+  ooi_cam_.reserve(n_ooi_);
+  obs_cam_.reserve(scene.p_world_obstacles.size());
+}
 
-  double t = 0.0;
-  double below_since = 0.0;  // the filtered twist starts at 0, below the thresholds
-  bool below = true;
-  double next_record = 0.0;
-  const std::size_t max_steps = static_cast<std::size_t>(std::ceil(prm.t_max / prm.dt - 1e-9));
-  const double r2 = scene.roi_radius;
+void SceneRun::record(const Pose& T, double frac) {
+  if (!trajectory_) return;
+  TrajectorySample smp;
+  smp.t = t_;
+  smp.p_world_cam = T.p;
+  smp.z_world_cam = T.R.col(2);
+  smp.visible = frac;
+  trajectory_->push_back(smp);
+}
 
-  auto record = [&](const Pose& T, double frac) {
-    if (!trajectory) return;
-    TrajectorySample smp;
-    smp.t = t;
-    smp.p_world_cam = T.p;
-    smp.z_world_cam = T.R.col(2);
-    smp.visible = frac;
-    trajectory->push_back(smp);
-  };
-
+SceneResult SceneRun::run(std::vector<char>* final_mask) {
+  const std::size_t max_steps = static_cast<std::size_t>(std::ceil(prm_.t_max / prm_.dt - 1e-9));
   for (std::size_t step = 0;; ++step) {
-    const Pose& T = cam.pose();
-    const bool set_changed = vis.update(T);
-    const double frac = static_cast<double>(vis.count()) / n_ooi_d;
-    if (step == 0) res.initial_visible = frac;
-    const double dist_roi = (T.p - scene.p_world_roi).norm();
-    res.max_distance_roi = std::max(res.max_distance_roi, dist_roi);
-    if (trajectory && t >= next_record - 1e-12) {
+    const Pose& T = cam_.pose();
+    const bool set_changed = vis_.update(T);
+    const double frac = static_cast<double>(vis_.count()) / n_ooi_d_;
+    if (step == 0) res_.initial_visible = frac;
+    const double dist_roi = (T.p - scene_.p_world_roi).norm();
+    res_.max_distance_roi = std::max(res_.max_distance_roi, dist_roi);
+    if (trajectory_ && t_ >= next_record_ - 1e-12) {
       record(T, frac);
-      next_record += record_period;
+      next_record_ += record_period_;
     }
     if (step >= max_steps) break;
 
     // u_c, eq. (1), at the start of the step. v_c2 (and move-to-see's velocity) is held in the
     // world frame between its evaluations (see the header).
-    Twist u1 = roi_velocity(T.to_cam(scene.p_world_roi), cp);  // v_c1, eq. (3)-(4)
-    if (controller == SimController::paper) {
-      if (set_changed || v2_tol < 0.0 || (T.p - c_v2).squaredNorm() > v2_tol * v2_tol) {
-        // v_c2 = k sum_i [S(p_i); I] sum_j w_ij, eq. (10)-(11), is a sum over (i, j) pairs, so it is
-        // evaluated obstacle by obstacle over the visible samples whose pair can contribute
-        // (r_hat < d_0, eq. (7)); pairs whose distance bound rules that out add exactly zero.
-        Twist v_c2 = Twist::Zero();
-        std::size_t clamped = 0;
-        double r_hat_smallest = std::numeric_limits<double>::infinity();  // lower bound, pairs with r_hat < d_0
-        for (std::size_t j = 0; j < scene.p_world_obstacles.size(); ++j) {
-          ooi_cam.clear();
-          for (std::size_t i = 0; i < n_ooi; ++i) {
-            if (!vis.visible()[i]) continue;
-            const double r_hat_low = vis.distance_lower_bound(i, j, T.p) - cp.d_c;  // r_hat = |p_hat - p_o| - d_c
-            if (r_hat_low >= cp.d_0) continue;
-            r_hat_smallest = std::min(r_hat_smallest, r_hat_low);
-            ooi_cam.push_back(T.to_cam(scene.p_world_ooi[i]));
-          }
-          if (ooi_cam.empty()) continue;
-          obs_cam.assign(1, T.to_cam(scene.p_world_obstacles[j]));
-          const UnveilResult r = unveil_velocity_brute(ooi_cam, obs_cam, cp);  // eq. (5)-(11)
-          v_c2 += r.v_c2;
-          clamped += r.r_hat_clamped + r.lever_clamped;
-        }
-        ++res.v_c2_evaluations;
-        if (clamped > 0) ++res.clamped_evaluations;
-        held_world = to_world(T, v_c2);
-        c_v2 = T.p;
-        v2_tol = std::isfinite(r_hat_smallest)
-                     ? std::min(prm.v_c2_tolerance,
-                                prm.v_c2_tolerance_fraction * std::max(r_hat_smallest, cp.r_hat_min))
-                     : prm.v_c2_tolerance;
-      }
-    } else if (controller == SimController::move_to_see) {
-      if (t - t_mts >= prm.mts_period - 1e-12) {
-        held_world.setZero();
-        held_world.head<3>() = move_to_see_velocity(scene, T, prm);
-        t_mts = t;
-      }
-    }
-    u1 += to_cam(T, held_world);  // u_c = v_c1 + v_c2, eq. (1)
+    Twist u1 = roi_velocity(T.to_cam(scene_.p_world_roi), cp_);  // v_c1, eq. (3)-(4)
+    update_held(T, set_changed);
+    u1 += to_cam(T, held_world_);  // u_c = v_c1 + v_c2, eq. (1)
+    if (integrate(T, u1, step)) break;
+  }
+  finish(final_mask);
+  return res_;
+}
 
-    // Second-order (Heun) step on SE(3) x R^6. Predictor: input held, filter exact, camera moved
-    // with the filter's exact mean output. Corrector: u_c again at the predicted pose (v_c1
-    // re-evaluated, the held term re-expressed), the input taken as the ramp u1 -> u2 over the
-    // step, for which the filter's exact response equals its response to the held input
-    // u1 + c (u2 - u1), c = (1 - (e^{a dt} - 1) / (a dt)) / (1 - e^{a dt}); the camera moves with
-    // the trapezoidal mean of the filter output. Keeps the fast k_o = 200 centring loop accurate.
-    const Twist y0 = filter.output();
-    FreeCamera pred(T);
-    pred.step(u1 + (y0 - u1) * mean_weight, prm.dt);
-    const Pose& Tp = pred.pose();
-    const Twist u2 = roi_velocity(Tp.to_cam(scene.p_world_roi), cp) + to_cam(Tp, held_world);
-    const Twist& y1 = filter.step(u1 + ramp_weight * (u2 - u1), prm.dt);
-    const Eigen::Vector3d p_before = T.p;
-    cam.step(0.5 * (y0 + y1), prm.dt);
-    res.path_length += (cam.pose().p - p_before).norm();
-    ++res.steps;
-    t = static_cast<double>(step + 1) * prm.dt;
-
-    const bool now_below = y1.head<3>().norm() < prm.settle_linear && y1.tail<3>().norm() < prm.settle_angular;
-    if (now_below && !below) below_since = t;
-    below = now_below;
-    if (below && t - below_since >= prm.settle_hold - 1e-12) {
-      res.settled = true;
-      res.duration = below_since;
-      // one more visibility update at the final pose happens below
-      break;
+void SceneRun::update_held(const Pose& T, bool set_changed) {
+  if (controller_ == SimController::paper) {
+    if (set_changed || v2_tol_ < 0.0 || (T.p - c_v2_).squaredNorm() > v2_tol_ * v2_tol_) paper_v_c2(T);
+  } else if (controller_ == SimController::move_to_see) {
+    if (t_ - t_mts_ >= prm_.mts_period - 1e-12) {
+      held_world_.setZero();
+      held_world_.head<3>() = move_to_see_velocity(scene_, T, prm_);
+      t_mts_ = t_;
     }
   }
-  res.end_time = t;
-  const Pose& Tf = cam.pose();
+}
+
+void SceneRun::paper_v_c2(const Pose& T) {
+  // v_c2 = k sum_i [S(p_i); I] sum_j w_ij, eq. (10)-(11), is a sum over (i, j) pairs, so it is
+  // evaluated obstacle by obstacle over the visible samples whose pair can contribute
+  // (r_hat < d_0, eq. (7)); pairs whose distance bound rules that out add exactly zero.
+  Twist v_c2 = Twist::Zero();
+  std::size_t clamped = 0;
+  double r_hat_smallest = std::numeric_limits<double>::infinity();  // lower bound, pairs with r_hat < d_0
+  for (std::size_t j = 0; j < scene_.p_world_obstacles.size(); ++j) {
+    ooi_cam_.clear();
+    for (std::size_t i = 0; i < n_ooi_; ++i) {
+      if (!vis_.visible()[i]) continue;
+      const double r_hat_low = vis_.distance_lower_bound(i, j, T.p) - cp_.d_c;  // r_hat = |p_hat - p_o| - d_c
+      if (r_hat_low >= cp_.d_0) continue;
+      r_hat_smallest = std::min(r_hat_smallest, r_hat_low);
+      ooi_cam_.push_back(T.to_cam(scene_.p_world_ooi[i]));
+    }
+    if (ooi_cam_.empty()) continue;
+    obs_cam_.assign(1, T.to_cam(scene_.p_world_obstacles[j]));
+    const UnveilResult r = unveil_velocity_brute(ooi_cam_, obs_cam_, cp_);  // eq. (5)-(11)
+    v_c2 += r.v_c2;
+    clamped += r.r_hat_clamped + r.lever_clamped;
+  }
+  ++res_.v_c2_evaluations;
+  if (clamped > 0) ++res_.clamped_evaluations;
+  held_world_ = to_world(T, v_c2);
+  c_v2_ = T.p;
+  v2_tol_ = std::isfinite(r_hat_smallest)
+                ? std::min(prm_.v_c2_tolerance, prm_.v_c2_tolerance_fraction * std::max(r_hat_smallest, cp_.r_hat_min))
+                : prm_.v_c2_tolerance;
+}
+
+bool SceneRun::integrate(const Pose& T, Twist u1, std::size_t step) {
+  // Second-order (Heun) step on SE(3) x R^6. Predictor: input held, filter exact, camera moved
+  // with the filter's exact mean output. Corrector: u_c again at the predicted pose (v_c1
+  // re-evaluated, the held term re-expressed), the input taken as the ramp u1 -> u2 over the
+  // step, for which the filter's exact response equals its response to the held input
+  // u1 + c (u2 - u1), c = (1 - (e^{a dt} - 1) / (a dt)) / (1 - e^{a dt}); the camera moves with
+  // the trapezoidal mean of the filter output. Keeps the fast k_o = 200 centring loop accurate.
+  const Twist y0 = filter_.output();
+  FreeCamera pred(T);
+  pred.step(u1 + (y0 - u1) * mean_weight_, prm_.dt);
+  const Pose& Tp = pred.pose();
+  const Twist u2 = roi_velocity(Tp.to_cam(scene_.p_world_roi), cp_) + to_cam(Tp, held_world_);
+  const Twist& y1 = filter_.step(u1 + ramp_weight_ * (u2 - u1), prm_.dt);
+  const Eigen::Vector3d p_before = T.p;
+  cam_.step(0.5 * (y0 + y1), prm_.dt);
+  res_.path_length += (cam_.pose().p - p_before).norm();
+  ++res_.steps;
+  t_ = static_cast<double>(step + 1) * prm_.dt;
+
+  const bool now_below = y1.head<3>().norm() < prm_.settle_linear && y1.tail<3>().norm() < prm_.settle_angular;
+  if (now_below && !below_) below_since_ = t_;
+  below_ = now_below;
+  if (below_ && t_ - below_since_ >= prm_.settle_hold - 1e-12) {
+    res_.settled = true;
+    res_.duration = below_since_;
+    return true;  // one more visibility update at the final pose happens in finish()
+  }
+  return false;
+}
+
+void SceneRun::finish(std::vector<char>* final_mask) {
+  res_.end_time = t_;
+  const Pose& Tf = cam_.pose();
   std::vector<char> mask;
-  const std::size_t nf = visible_mask(Tf, scene, mask);  // a full test at the final pose
-  res.final_visible = static_cast<double>(nf) / n_ooi_d;
-  res.success = n_ooi > 0 && nf == n_ooi;
-  res.final_distance_roi = (Tf.p - scene.p_world_roi).norm();
-  res.max_distance_roi = std::max(res.max_distance_roi, res.final_distance_roi);
-  res.stayed_in_roi = res.max_distance_roi <= r2;
-  res.p_world_cam_final = Tf.p;
-  if (trajectory && (trajectory->empty() || trajectory->back().t < t)) record(Tf, res.final_visible);
+  const std::size_t nf = visible_mask(Tf, scene_, mask);  // a full test at the final pose
+  res_.final_visible = static_cast<double>(nf) / n_ooi_d_;
+  res_.success = n_ooi_ > 0 && nf == n_ooi_;
+  res_.final_distance_roi = (Tf.p - scene_.p_world_roi).norm();
+  res_.max_distance_roi = std::max(res_.max_distance_roi, res_.final_distance_roi);
+  res_.stayed_in_roi = res_.max_distance_roi <= scene_.roi_radius;
+  res_.p_world_cam_final = Tf.p;
+  if (trajectory_ && (trajectory_->empty() || trajectory_->back().t < t_)) record(Tf, res_.final_visible);
   if (final_mask) *final_mask = mask;
-  return res;
+}
+
+}  // namespace
+
+SceneResult run_scene(const Scene& scene, SimController controller, const SimParams& prm,
+                      std::vector<TrajectorySample>* trajectory, double record_period,
+                      std::vector<char>* final_mask) {
+  const std::string err = prm.validate();
+  if (!err.empty()) throw std::invalid_argument("sim parameters: " + err);
+  return SceneRun(scene, controller, prm, trajectory, record_period).run(final_mask);
 }
 
 std::pair<std::size_t, std::size_t> shard_range(std::size_t scenes, std::size_t shard_index, std::size_t shard_count) {

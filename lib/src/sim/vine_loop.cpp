@@ -318,15 +318,69 @@ DepthView depth_view(const Cloud& frame, const Intrinsics& full, int every) {
 }
 }  // namespace
 
-VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, VineLoopObserver* observer) {
-  const std::string err = config.validate();
-  if (!err.empty()) throw Error("vine loop: " + err);
-  const auto wall0 = Clock::now();
-  const Ur5e arm(config.T_flange_cam);
-  const Eigen::Isometry3d T_base_world = config.T_world_base.inverse();
-  const Eigen::Vector3d p_world_roi = scene.roi_center_world();
-  const Eigen::Vector3d p_base_roi = T_base_world * p_world_roi;
-  const JointVector q0 = config.q0 ? *config.q0 : solve_camera_ik(arm, T_base_world * scene.T_world_cam_start(), config.loop.stepper);
+namespace {
+
+/// One closed-loop run: the state shared by its steps (setup, capture, per-cycle v_c2, robot
+/// cycle, end state), each a member function.
+class VineRun {
+ public:
+  VineRun(const VineScene& scene, const VineLoopConfig& config, VineLoopObserver* observer);
+  VineSummary run();
+
+ private:
+  static TwoRateLoopParams loop_params(const VineScene& scene, const VineLoopConfig& config);
+  static RenderParams camera_params(const VineLoopConfig& config);
+  double full_truth(const Eigen::Isometry3d& T_world_cam, double t);
+  void init_summary();
+  void capture_frame(double t, const Eigen::Isometry3d& T_world_cam);
+  void submit_frame_v_c2(double t, double latency, const Eigen::Isometry3d& T_world_cam);
+  void record_frame(double t, double latency, const Eigen::Isometry3d& T_world_cam, const Frame& f);
+  void every_cycle_v_c2(double t, const Eigen::Isometry3d& T_world_cam);
+  void robot_cycle(long i, double t, const Eigen::Isometry3d& T_world_cam, bool capture);
+  void finish();
+  void timing_figures();
+
+  const VineScene& scene_;
+  const VineLoopConfig& config_;
+  VineLoopObserver* observer_;
+  Clock::time_point wall0_ = Clock::now();
+  const Ur5e arm_;
+  const Eigen::Vector3d p_world_roi_;
+  const JointVector q0_;
+  const TwoRateLoopParams lp_;
+  const bool persistent_;
+  const PersistentParams& pers_;
+  PersistentState pstate_;
+  const double samples_per_sr_;  // samples per steradian of the undersampled frame
+  TwoRateLoop loop_;
+  const ControlParams& control_;
+  const StepperParams& sp_;
+  const bool columns_;
+  VirtualRealSense cam_;
+  std::optional<VirtualRealSense> truth_cam_;
+  VinePipelineParams pp_;
+  VineSummary sum_;
+  const double dt_;
+  const long cycles_;
+  const double frame_period_;
+  int frame_index_ = 0;
+  double next_capture_ = 0.0;
+  std::vector<double> pipeline_ms_;
+  std::vector<long> visible_;    // n per frame
+  std::vector<double> frame_t_;  // capture time per frame
+  std::vector<double> dist_, theta_;
+  PipelineResult latest_;
+  Eigen::Isometry3d T_world_cam_latest_ = Eigen::Isometry3d::Identity();
+  bool have_latest_ = false;
+  Cloud undersampled_;
+};
+
+JointVector start_joints(const Ur5e& arm, const VineScene& scene, const VineLoopConfig& config) {
+  if (config.q0) return *config.q0;
+  return solve_camera_ik(arm, config.T_world_base.inverse() * scene.T_world_cam_start(), config.loop.stepper);
+}
+
+TwoRateLoopParams VineRun::loop_params(const VineScene& scene, const VineLoopConfig& config) {
   TwoRateLoopParams lp = config.loop;
   lp.control.roi_radius = scene.roi_radius;  // the scene's ROI (0.4 m, Section VI)
   const bool persistent = config.controller == VineController::persistent;
@@ -339,14 +393,11 @@ VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, 
     lp.upright_gain = pers.upright_gain;
     lp.limit_avoid_gain = pers.limit_avoid_gain;
   }
-  PersistentState pstate(pers);
-  // Samples per steradian of the undersampled frame: every `every`-th column of the full frame.
-  const double samples_per_sr = config.render.intrinsics.fx * config.render.intrinsics.fy / config.every;
-  TwoRateLoop loop(arm, lp, q0, p_base_roi, 0.0);
-  const ControlParams& control = lp.control;
-  const StepperParams& sp = lp.stepper;
+  return lp;
+}
 
-  // The camera. Column rendering: pixel u = every * j of the full frame looks along
+RenderParams VineRun::camera_params(const VineLoopConfig& config) {
+  // Column rendering: pixel u = every * j of the full frame looks along
   // ((every j - cx) / fx, ...) = ((j - cx/every) / (fx/every), ...), so a camera with fx/every,
   // cx/every and width/every renders exactly the rays that the undersampling keeps.
   RenderParams rp = config.render;
@@ -356,209 +407,249 @@ VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, 
     rp.intrinsics.cx /= config.every;
     rp.intrinsics.width /= config.every;
   }
-  VirtualRealSense cam(scene, rp);
-  std::optional<VirtualRealSense> truth_cam;
-  if (config.full_truth) truth_cam.emplace(scene, config.render);
-  const auto full_truth = [&](const Eigen::Isometry3d& T_world_cam, double t) -> double {
-    if (!truth_cam) return -1.0;
-    truth_cam->params().time_s = t;
-    return truth_cam->truth(T_world_cam).visible_fraction;
-  };
+  return rp;
+}
 
-  VinePipelineParams pp;
-  pp.every = 1;  // the loop hands the pipeline the undersampled frame (and times the undersampling)
-  pp.ooi_range_m = config.ooi_range_m;
-  pp.control = control;
-  pp.threads = config.threads;
+VineRun::VineRun(const VineScene& scene, const VineLoopConfig& config, VineLoopObserver* observer)
+    : scene_(scene),
+      config_(config),
+      observer_(observer),
+      arm_(config.T_flange_cam),
+      p_world_roi_(scene.roi_center_world()),
+      q0_(start_joints(arm_, scene, config)),
+      lp_(loop_params(scene, config)),
+      persistent_(config.controller == VineController::persistent),
+      pers_(config.persistent),
+      pstate_(config.persistent),
+      samples_per_sr_(config.render.intrinsics.fx * config.render.intrinsics.fy / config.every),
+      loop_(arm_, lp_, q0_, config.T_world_base.inverse() * p_world_roi_, 0.0),
+      control_(lp_.control),
+      sp_(lp_.stepper),
+      columns_(config.render_columns && config.every > 1 && config.render.intrinsics.width % config.every == 0),
+      cam_(scene, camera_params(config)),
+      dt_(lp_.robot_period),
+      cycles_(std::lround(config.duration_s / lp_.robot_period)),
+      frame_period_(1.0 / config.camera_fps),
+      dist_(static_cast<std::size_t>(cycles_) + 1),
+      theta_(dist_.size()) {
+  if (config.full_truth) truth_cam_.emplace(scene, config.render);
+  pp_.every = 1;  // the loop hands the pipeline the undersampled frame (and times the undersampling)
+  pp_.ooi_range_m = config.ooi_range_m;
+  pp_.control = control_;
+  pp_.threads = config.threads;
+  init_summary();
+}
 
-  VineSummary sum;
-  sum.controller = to_string(config.controller);
-  sum.rate = to_string(config.rate);
-  sum.duration_s = config.duration_s;
-  sum.roi_radius_m = control.roi_radius;
-  sum.roi_center_world = p_world_roi;
-  sum.q0 = q0;
-  sum.min_limit_margin_rad = std::numeric_limits<double>::infinity();
-  sum.min_obstacle_distance_m = std::numeric_limits<double>::infinity();
+double VineRun::full_truth(const Eigen::Isometry3d& T_world_cam, double t) {
+  if (!truth_cam_) return -1.0;
+  truth_cam_->params().time_s = t;
+  return truth_cam_->truth(T_world_cam).visible_fraction;
+}
 
-  const double dt = lp.robot_period;
-  const long cycles = std::lround(config.duration_s / dt);
-  const double frame_period = 1.0 / config.camera_fps;
-  int frame_index = 0;
-  double next_capture = 0.0;
-  std::vector<double> pipeline_ms;
-  std::vector<long> visible;    // n per frame
-  std::vector<double> frame_t;  // capture time per frame
-  std::vector<double> dist(static_cast<std::size_t>(cycles) + 1), theta(dist.size());
-  PipelineResult latest;
-  Eigen::Isometry3d T_world_cam_latest = Eigen::Isometry3d::Identity();
-  bool have_latest = false;
-  Cloud undersampled;
-  const double r = control.roi_radius;
+void VineRun::init_summary() {
+  sum_.controller = to_string(config_.controller);
+  sum_.rate = to_string(config_.rate);
+  sum_.duration_s = config_.duration_s;
+  sum_.roi_radius_m = control_.roi_radius;
+  sum_.roi_center_world = p_world_roi_;
+  sum_.q0 = q0_;
+  sum_.min_limit_margin_rad = std::numeric_limits<double>::infinity();
+  sum_.min_obstacle_distance_m = std::numeric_limits<double>::infinity();
+}
 
-  for (long i = 0; i < cycles; ++i) {
-    const double t = static_cast<double>(i) * dt;
-    const Eigen::Isometry3d T_base_cam = arm.fk_cam(loop.q());
-    const Eigen::Isometry3d T_world_cam = config.T_world_base * T_base_cam;
-    const bool due = t + 1e-9 >= next_capture;
+VineSummary VineRun::run() {
+  for (long i = 0; i < cycles_; ++i) {
+    const double t = static_cast<double>(i) * dt_;
+    const Eigen::Isometry3d T_world_cam = config_.T_world_base * arm_.fk_cam(loop_.q());
+    const bool due = t + 1e-9 >= next_capture_;
     bool out_of_stream = false;
-    for (const auto& w : config.camera_outages) out_of_stream = out_of_stream || (t >= w.first && t < w.second);
+    for (const auto& w : config_.camera_outages) out_of_stream = out_of_stream || (t >= w.first && t < w.second);
     if (due && out_of_stream) {  // the frame never arrives; the camera's clock goes on
-      ++sum.frames_dropped;
-      next_capture = (frame_index + sum.frames_dropped) * frame_period;
+      ++sum_.frames_dropped;
+      next_capture_ = (frame_index_ + sum_.frames_dropped) * frame_period_;
     }
     const bool capture = due && !out_of_stream;
-    if (capture) {
-      cam.params().time_s = t;  // the wind at the capture time
-      cam.params().seed = config.render.seed + static_cast<std::uint64_t>(frame_index);
-      const Frame& f = cam.render(T_world_cam);
-      const auto p0 = Clock::now();
-      undersampled = columns || config.every == 1 ? f.cloud : undersample_every(f.cloud, config.every);
-      const double us_ms = columns ? 0.0 : ms_since(p0);
-      latest = run_vine_pipeline(undersampled, pp);
-      latest.ms += us_ms;
-      T_world_cam_latest = T_world_cam;
-      have_latest = true;
-      const double latency = config.latency_s ? *config.latency_s : latest.ms / 1000.0;
-      bool sat = false;
-      const Twist v2 = saturate_v_c2(latest.v2.v_c2, config.v_c2_max_linear, config.v_c2_max_angular, &sat);
-      sum.v_c2_saturated_frames += sat ? 1 : 0;
-      sum.max_raw_v_c2_linear = std::max(sum.max_raw_v_c2_linear, latest.v2.v_c2.head<3>().norm());
-      sum.max_raw_v_c2_angular = std::max(sum.max_raw_v_c2_angular, latest.v2.v_c2.tail<3>().norm());
-      if (config.controller == VineController::paper && config.rate == V2Rate::paper) loop.submit_v_c2(v2, t, t + latency);
-      if (persistent) {
-        const DepthView dv = depth_view(undersampled, config.render.intrinsics, config.every);
-        const PersistentStep ps = persistent_v_c2(latest.ooi, latest.obstacles, T_world_cam, p_world_roi, scene.roi_radius,
-                                                  config.ooi_range_m, t, frame_index, dv.width > 0 ? &dv : nullptr,
-                                                  control.d_c, samples_per_sr, pers, pstate);
-        sum.search_frames += ps.searching ? 1 : 0;
-        loop.submit_v_c2(ps.v_c2, t, t + latency);
-        sum.hold_frames += ps.holding ? 1 : 0;
-        sum.memory_voxels_final = static_cast<long>(ps.memory_size);
-      }
-      for (const Eigen::Vector3d& p : latest.obstacles)
-        if (is_valid_point(p)) sum.min_obstacle_distance_m = std::min(sum.min_obstacle_distance_m, p.norm());
-      pipeline_ms.push_back(latest.ms);
-      visible.push_back(static_cast<long>(latest.v2.n));
-      frame_t.push_back(t);
-      sum.max_render_ms = std::max(sum.max_render_ms, f.ms);
-      sum.pairs_total += latest.v2.pairs;
-      sum.r_hat_clamped_total += latest.v2.r_hat_clamped;
-      sum.lever_clamped_total += latest.v2.lever_clamped;
-      if (frame_index == 0) sum.initial_visible_fraction = f.truth.visible_fraction;
-      if (latest.v2.n > 0 && sum.time_detection_s < 0.0) {
-        sum.time_detection_s = t;
-        sum.visible_first_detection = static_cast<long>(latest.v2.n);
-        sum.first_detection_visible_fraction = full_truth(T_world_cam, t);
-      }
-      if (observer) {
-        FrameRecord fr;
-        fr.index = frame_index;
-        fr.t_capture = t;
-        fr.t_arrival = t + latency;
-        fr.q = loop.q();
-        fr.T_world_cam = T_world_cam;
-        fr.frame = &undersampled;
-        fr.pipeline = &latest;
-        fr.truth = f.truth;
-        fr.render_ms = f.ms;
-        observer->on_frame(fr);
-      }
-      ++frame_index;
-      next_capture = (frame_index + sum.frames_dropped) * frame_period;
-    }
-    if (config.rate == V2Rate::every_cycle && config.controller == VineController::paper && have_latest) {
-      // v_c2 recomputed this cycle: the latest frame's points moved into the current camera frame,
-      // p_cam_now = T_cam_now_cam_capture p_cam_capture.
-      const auto c0 = Clock::now();
-      const Eigen::Isometry3d T_now_cap = T_world_cam.inverse() * T_world_cam_latest;
-      Points ooi(latest.ooi.size()), obs(latest.obstacles.size());
-      for (std::size_t k = 0; k < ooi.size(); ++k) ooi[k] = T_now_cap * latest.ooi[k];
-      for (std::size_t k = 0; k < obs.size(); ++k) obs[k] = T_now_cap * latest.obstacles[k];
-      const UnveilResult v2 = vine_v_c2(ooi, obs, control, config.threads);
-      loop.submit_v_c2(saturate_v_c2(v2.v_c2, config.v_c2_max_linear, config.v_c2_max_angular), t, t);
-      sum.max_every_cycle_ms = std::max(sum.max_every_cycle_ms, ms_since(c0));
-    }
-
-    const JointVector q_before = loop.q();
-    const LoopStep s = loop.step(static_cast<double>(i + 1) * dt);
-    dist[static_cast<std::size_t>(i)] = s.p_cam_roi.norm();
-    theta[static_cast<std::size_t>(i)] = centring_angle(s.p_cam_roi);
-    if (i == 0) {
-      sum.start_distance_m = dist[0];
-      sum.start_theta_rad = theta[0];
-    }
-    for (int j = 0; j < 6; ++j) {
-      sum.max_joint_speed_ratio = std::max(sum.max_joint_speed_ratio, std::abs(s.result.qdot(j)) / sp.max_joint_speed(j));
-      const double margin = std::min(loop.q()(j) - sp.q_min(j), sp.q_max(j) - loop.q()(j));
-      sum.min_limit_margin_rad = std::min(sum.min_limit_margin_rad, margin);
-    }
-    sum.scaled_cycles += s.result.scaled ? 1 : 0;
-    sum.singular_cycles += s.result.near_singularity ? 1 : 0;
-    sum.limit_cycles += s.result.at_limit ? 1 : 0;
-    sum.stale_cycles += s.result.v_c2_stale && have_latest ? 1 : 0;
-    if (observer) {
-      CycleRecord c;
-      c.t = t;
-      c.q = q_before;
-      c.T_world_cam = T_world_cam;
-      c.distance_m = dist[static_cast<std::size_t>(i)];
-      c.theta_rad = theta[static_cast<std::size_t>(i)];
-      c.v_c1 = s.v_c1;
-      c.v_c2 = s.v_c2;
-      c.u_c = s.u_c;
-      c.u_c_filtered = s.u_c_filtered;
-      c.qdot = s.result.qdot;
-      c.capture = capture;
-      observer->on_cycle(c);
-    }
+    if (capture) capture_frame(t, T_world_cam);
+    if (config_.rate == V2Rate::every_cycle && config_.controller == VineController::paper && have_latest_)
+      every_cycle_v_c2(t, T_world_cam);
+    robot_cycle(i, t, T_world_cam, capture);
   }
+  finish();
+  return sum_;
+}
 
+void VineRun::capture_frame(double t, const Eigen::Isometry3d& T_world_cam) {
+  cam_.params().time_s = t;  // the wind at the capture time
+  cam_.params().seed = config_.render.seed + static_cast<std::uint64_t>(frame_index_);
+  const Frame& f = cam_.render(T_world_cam);
+  const auto p0 = Clock::now();
+  undersampled_ = columns_ || config_.every == 1 ? f.cloud : undersample_every(f.cloud, config_.every);
+  const double us_ms = columns_ ? 0.0 : ms_since(p0);
+  latest_ = run_vine_pipeline(undersampled_, pp_);
+  latest_.ms += us_ms;
+  T_world_cam_latest_ = T_world_cam;
+  have_latest_ = true;
+  const double latency = config_.latency_s ? *config_.latency_s : latest_.ms / 1000.0;
+  submit_frame_v_c2(t, latency, T_world_cam);
+  for (const Eigen::Vector3d& p : latest_.obstacles)
+    if (is_valid_point(p)) sum_.min_obstacle_distance_m = std::min(sum_.min_obstacle_distance_m, p.norm());
+  pipeline_ms_.push_back(latest_.ms);
+  visible_.push_back(static_cast<long>(latest_.v2.n));
+  frame_t_.push_back(t);
+  sum_.max_render_ms = std::max(sum_.max_render_ms, f.ms);
+  sum_.pairs_total += latest_.v2.pairs;
+  sum_.r_hat_clamped_total += latest_.v2.r_hat_clamped;
+  sum_.lever_clamped_total += latest_.v2.lever_clamped;
+  if (frame_index_ == 0) sum_.initial_visible_fraction = f.truth.visible_fraction;
+  if (latest_.v2.n > 0 && sum_.time_detection_s < 0.0) {
+    sum_.time_detection_s = t;
+    sum_.visible_first_detection = static_cast<long>(latest_.v2.n);
+    sum_.first_detection_visible_fraction = full_truth(T_world_cam, t);
+  }
+  record_frame(t, latency, T_world_cam, f);
+  ++frame_index_;
+  next_capture_ = (frame_index_ + sum_.frames_dropped) * frame_period_;
+}
+
+void VineRun::submit_frame_v_c2(double t, double latency, const Eigen::Isometry3d& T_world_cam) {
+  bool sat = false;
+  const Twist v2 = saturate_v_c2(latest_.v2.v_c2, config_.v_c2_max_linear, config_.v_c2_max_angular, &sat);
+  sum_.v_c2_saturated_frames += sat ? 1 : 0;
+  sum_.max_raw_v_c2_linear = std::max(sum_.max_raw_v_c2_linear, latest_.v2.v_c2.head<3>().norm());
+  sum_.max_raw_v_c2_angular = std::max(sum_.max_raw_v_c2_angular, latest_.v2.v_c2.tail<3>().norm());
+  if (config_.controller == VineController::paper && config_.rate == V2Rate::paper) loop_.submit_v_c2(v2, t, t + latency);
+  if (persistent_) {
+    const DepthView dv = depth_view(undersampled_, config_.render.intrinsics, config_.every);
+    const PersistentStep ps = persistent_v_c2(latest_.ooi, latest_.obstacles, T_world_cam, p_world_roi_, scene_.roi_radius,
+                                              config_.ooi_range_m, t, frame_index_, dv.width > 0 ? &dv : nullptr,
+                                              control_.d_c, samples_per_sr_, pers_, pstate_);
+    sum_.search_frames += ps.searching ? 1 : 0;
+    loop_.submit_v_c2(ps.v_c2, t, t + latency);
+    sum_.hold_frames += ps.holding ? 1 : 0;
+    sum_.memory_voxels_final = static_cast<long>(ps.memory_size);
+  }
+}
+
+void VineRun::record_frame(double t, double latency, const Eigen::Isometry3d& T_world_cam, const Frame& f) {
+  if (!observer_) return;
+  FrameRecord fr;
+  fr.index = frame_index_;
+  fr.t_capture = t;
+  fr.t_arrival = t + latency;
+  fr.q = loop_.q();
+  fr.T_world_cam = T_world_cam;
+  fr.frame = &undersampled_;
+  fr.pipeline = &latest_;
+  fr.truth = f.truth;
+  fr.render_ms = f.ms;
+  observer_->on_frame(fr);
+}
+
+void VineRun::every_cycle_v_c2(double t, const Eigen::Isometry3d& T_world_cam) {
+  // v_c2 recomputed this cycle: the latest frame's points moved into the current camera frame,
+  // p_cam_now = T_cam_now_cam_capture p_cam_capture.
+  const auto c0 = Clock::now();
+  const Eigen::Isometry3d T_now_cap = T_world_cam.inverse() * T_world_cam_latest_;
+  Points ooi(latest_.ooi.size()), obs(latest_.obstacles.size());
+  for (std::size_t k = 0; k < ooi.size(); ++k) ooi[k] = T_now_cap * latest_.ooi[k];
+  for (std::size_t k = 0; k < obs.size(); ++k) obs[k] = T_now_cap * latest_.obstacles[k];
+  const UnveilResult v2 = vine_v_c2(ooi, obs, control_, config_.threads);
+  loop_.submit_v_c2(saturate_v_c2(v2.v_c2, config_.v_c2_max_linear, config_.v_c2_max_angular), t, t);
+  sum_.max_every_cycle_ms = std::max(sum_.max_every_cycle_ms, ms_since(c0));
+}
+
+void VineRun::robot_cycle(long i, double t, const Eigen::Isometry3d& T_world_cam, bool capture) {
+  const std::size_t k = static_cast<std::size_t>(i);
+  const JointVector q_before = loop_.q();
+  const LoopStep s = loop_.step(static_cast<double>(i + 1) * dt_);
+  dist_[k] = s.p_cam_roi.norm();
+  theta_[k] = centring_angle(s.p_cam_roi);
+  if (i == 0) {
+    sum_.start_distance_m = dist_[0];
+    sum_.start_theta_rad = theta_[0];
+  }
+  for (int j = 0; j < 6; ++j) {
+    sum_.max_joint_speed_ratio = std::max(sum_.max_joint_speed_ratio, std::abs(s.result.qdot(j)) / sp_.max_joint_speed(j));
+    const double margin = std::min(loop_.q()(j) - sp_.q_min(j), sp_.q_max(j) - loop_.q()(j));
+    sum_.min_limit_margin_rad = std::min(sum_.min_limit_margin_rad, margin);
+  }
+  sum_.scaled_cycles += s.result.scaled ? 1 : 0;
+  sum_.singular_cycles += s.result.near_singularity ? 1 : 0;
+  sum_.limit_cycles += s.result.at_limit ? 1 : 0;
+  sum_.stale_cycles += s.result.v_c2_stale && have_latest_ ? 1 : 0;
+  if (!observer_) return;
+  CycleRecord c;
+  c.t = t;
+  c.q = q_before;
+  c.T_world_cam = T_world_cam;
+  c.distance_m = dist_[k];
+  c.theta_rad = theta_[k];
+  c.v_c1 = s.v_c1;
+  c.v_c2 = s.v_c2;
+  c.u_c = s.u_c;
+  c.u_c_filtered = s.u_c_filtered;
+  c.qdot = s.result.qdot;
+  c.capture = capture;
+  observer_->on_cycle(c);
+}
+
+void VineRun::finish() {
   // The end state: FK of the final joints.
-  const Eigen::Isometry3d T_world_cam_end = config.T_world_base * arm.fk_cam(loop.q());
-  const Eigen::Vector3d p_cam_roi_end = T_world_cam_end.inverse() * p_world_roi;
-  dist[static_cast<std::size_t>(cycles)] = p_cam_roi_end.norm();
-  theta[static_cast<std::size_t>(cycles)] = centring_angle(p_cam_roi_end);
-  sum.final_distance_m = dist.back();
-  sum.final_theta_rad = theta.back();
-  sum.q_final = loop.q();
-  sum.cycles = cycles;
-  sum.frames = frame_index;
-  sum.final_visible_fraction = full_truth(T_world_cam_end, config.duration_s);
-  if (sum.final_visible_fraction < 0.0) {  // no full-resolution truth: the rendered pixels
-    cam.params().time_s = config.duration_s;
-    sum.final_visible_fraction = cam.truth(T_world_cam_end).visible_fraction;
+  const Eigen::Isometry3d T_world_cam_end = config_.T_world_base * arm_.fk_cam(loop_.q());
+  const Eigen::Vector3d p_cam_roi_end = T_world_cam_end.inverse() * p_world_roi_;
+  dist_[static_cast<std::size_t>(cycles_)] = p_cam_roi_end.norm();
+  theta_[static_cast<std::size_t>(cycles_)] = centring_angle(p_cam_roi_end);
+  sum_.final_distance_m = dist_.back();
+  sum_.final_theta_rad = theta_.back();
+  sum_.q_final = loop_.q();
+  sum_.cycles = cycles_;
+  sum_.frames = frame_index_;
+  sum_.final_visible_fraction = full_truth(T_world_cam_end, config_.duration_s);
+  if (sum_.final_visible_fraction < 0.0) {  // no full-resolution truth: the rendered pixels
+    cam_.params().time_s = config_.duration_s;
+    sum_.final_visible_fraction = cam_.truth(T_world_cam_end).visible_fraction;
   }
-  if (!visible.empty()) {
-    sum.visible_final = visible.back();
-    sum.visible_max = *std::max_element(visible.begin(), visible.end());
+  if (!visible_.empty()) {
+    sum_.visible_final = visible_.back();
+    sum_.visible_max = *std::max_element(visible_.begin(), visible_.end());
     double acc = 0.0;
     int cnt = 0;
-    for (std::size_t k = 0; k < visible.size(); ++k)
-      if (frame_t[k] >= config.duration_s - 1.0) {
-        acc += static_cast<double>(visible[k]);
+    for (std::size_t k = 0; k < visible_.size(); ++k)
+      if (frame_t_[k] >= config_.duration_s - 1.0) {
+        acc += static_cast<double>(visible_[k]);
         ++cnt;
       }
-    sum.visible_final_mean_1s = cnt ? acc / cnt : 0.0;
+    sum_.visible_final_mean_1s = cnt ? acc / cnt : 0.0;
   }
-  sum.max_pipeline_ms = pipeline_ms.empty() ? 0.0 : *std::max_element(pipeline_ms.begin(), pipeline_ms.end());
-  sum.median_pipeline_ms = median(pipeline_ms);
-  sum.p99_pipeline_ms = quantile_nearest_rank(pipeline_ms, 0.99);
+  timing_figures();
+  sum_.limits_ok = sum_.max_joint_speed_ratio <= 1.0 + 1e-9 && sum_.min_limit_margin_rad >= 0.0;
+  sum_.wall_s = ms_since(wall0_) / 1000.0;
+}
+
+void VineRun::timing_figures() {
+  sum_.max_pipeline_ms = pipeline_ms_.empty() ? 0.0 : *std::max_element(pipeline_ms_.begin(), pipeline_ms_.end());
+  sum_.median_pipeline_ms = median(pipeline_ms_);
+  sum_.p99_pipeline_ms = quantile_nearest_rank(pipeline_ms_, 0.99);
   // Time to enter the ROI (first cycle within r + tol) and to settle (inside r + tol and centred
   // within settle_theta from then on to the end).
-  const double r_tol = r + config.settle_tol_m;
-  for (std::size_t k = 0; k < dist.size(); ++k)
-    if (dist[k] <= r_tol) {
-      sum.time_roi_s = static_cast<double>(k) * dt;
+  const double r_tol = control_.roi_radius + config_.settle_tol_m;
+  for (std::size_t k = 0; k < dist_.size(); ++k)
+    if (dist_[k] <= r_tol) {
+      sum_.time_roi_s = static_cast<double>(k) * dt_;
       break;
     }
   long last_bad = -1;
-  for (std::size_t k = 0; k < dist.size(); ++k)
-    if (dist[k] > r_tol || theta[k] >= config.settle_theta_rad) last_bad = static_cast<long>(k);
-  if (last_bad < static_cast<long>(dist.size()) - 1) sum.time_settle_s = static_cast<double>(last_bad + 1) * dt;
-  sum.limits_ok = sum.max_joint_speed_ratio <= 1.0 + 1e-9 && sum.min_limit_margin_rad >= 0.0;
-  sum.wall_s = ms_since(wall0) / 1000.0;
-  return sum;
+  for (std::size_t k = 0; k < dist_.size(); ++k)
+    if (dist_[k] > r_tol || theta_[k] >= config_.settle_theta_rad) last_bad = static_cast<long>(k);
+  if (last_bad < static_cast<long>(dist_.size()) - 1) sum_.time_settle_s = static_cast<double>(last_bad + 1) * dt_;
+}
+
+}  // namespace
+
+VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, VineLoopObserver* observer) {
+  const std::string err = config.validate();
+  if (!err.empty()) throw Error("vine loop: " + err);
+  return VineRun(scene, config, observer).run();
 }
 
 }  // namespace unveil::sim
