@@ -267,7 +267,7 @@ const Registrar reg(
       sub.add_option("--rate", o->rate,
                      "paper: v_c2 once per frame, held from capture + --latency; every-cycle: recomputed every "
                      "2 ms from the latest frame (default paper)");
-      sub.add_option("--controller", o->controller, "persistent-unveil (the paper's structure with an OOI memory, a normalised v_c2, a stand-off and a search; docs/controller.md), paper (eq. (1)-(11) exactly: v_c1 + v_c2) or reach-only (v_c1 alone) (default persistent-unveil)");
+      sub.add_option("--controller", o->controller, "persistent-unveil (the paper's structure with an OOI memory, a normalised v_c2, a stand-off and a search; docs/controller.md), paper (eq. (1)-(11) exactly: v_c1 + v_c2), reach-only (v_c1 alone) or move-to-see (v_c1 + the Section V baseline: the gradient of the OOI count over a 3x3 array of virtual cameras) (default persistent-unveil)");
       sub.add_option("--out", o->out, "record the run into DIR (frames/, frames.csv, joints.csv, twists.csv, summary.json, figures)");
       sub.add_option("--frame-every", o->frame_every, "with --out: write every N-th frame's PCD (default 1)");
       sub.add_option("--joints-every", o->joints_every, "with --out: joints/twists row every N cycles (default 1 = 2 ms)");

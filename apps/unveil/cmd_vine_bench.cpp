@@ -243,7 +243,7 @@ const Registrar reg(
       sub.add_option("--scenes", o->scenes, "number of scenes N (required); scene k is random_scene(S + k)");
       sub.add_option("--first", o->first, "first seed S (default 1000)");
       sub.add_option("--controller", o->controller,
-                     std::string("persistent-unveil (the paper's structure with an OOI memory, a normalised v_c2, a stand-off and a search; docs/controller.md), paper (eq. (1)-(11) exactly: v_c1 + v_c2) or reach-only (v_c1 alone) (default ") + kDefaultBenchController + ")");
+                     std::string("persistent-unveil (the paper's structure with an OOI memory, a normalised v_c2, a stand-off and a search; docs/controller.md), paper (eq. (1)-(11) exactly: v_c1 + v_c2), reach-only (v_c1 alone) or move-to-see (v_c1 + the Section V baseline: the gradient of the OOI count over a 3x3 array of virtual cameras) (default ") + kDefaultBenchController + ")");
       sub.add_option("--latency", o->latency,
                      "fixed v_c2 latency [ms], so that the figures do not depend on the machine's speed, or "
                      "'measured' (the pipeline's wall time) (default 50)");

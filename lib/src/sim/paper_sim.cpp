@@ -2,6 +2,7 @@
 #include "unveil/sim/paper_sim.hpp"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -11,6 +12,7 @@
 #include <thread>
 
 #include "unveil/control/filters.hpp"
+#include "unveil/control/move_to_see.hpp"
 #include "unveil/control/roi.hpp"
 #include "unveil/control/unveil.hpp"
 #include "unveil/render/free_camera.hpp"
@@ -168,30 +170,14 @@ std::size_t visible_count_at(const Scene& s, const Eigen::Matrix3d& R, const Eig
 /// local maximum (no neighbour sees more than the centre) or when every sample is visible.
 Eigen::Vector3d move_to_see_velocity(const Scene& s, const Pose& T, const SimParams& prm) {
   const std::size_t n = s.p_world_ooi.size();
-  const std::size_t j0 = visible_count_at(s, T.R, T.p);
-  if (j0 == n) return Eigen::Vector3d::Zero();
+  std::array<std::size_t, 9> counts{};
+  counts[mts_index(0, 0)] = visible_count_at(s, T.R, T.p);
+  if (counts[mts_index(0, 0)] == n) return Eigen::Vector3d::Zero();
   const Eigen::Vector3d ex = T.R.col(0), ey = T.R.col(1);
-  double gx = 0.0, gy = 0.0;
-  std::size_t best = j0;
-  Eigen::Vector3d best_dir = Eigen::Vector3d::Zero();
-  for (int a = -1; a <= 1; ++a) {
-    for (int b = -1; b <= 1; ++b) {
-      if (a == 0 && b == 0) continue;
-      const Eigen::Vector3d d = prm.mts_spacing * (a * ex + b * ey);
-      const std::size_t jk = visible_count_at(s, T.R, T.p + d);
-      const double dj = static_cast<double>(jk) - static_cast<double>(j0);
-      gx += dj * a;  // least-squares gradient on the 3x3 grid: sum dJ a / (6 spacing)
-      gy += dj * b;
-      if (jk > best) {
-        best = jk;
-        best_dir = d.normalized();
-      }
-    }
-  }
-  if (best == j0) return Eigen::Vector3d::Zero();  // local maximum of the visible count
-  Eigen::Vector3d g = gx * ex + gy * ey;
-  if (g.norm() < 1e-12) g = best_dir;  // symmetric differences cancel: step towards the best view
-  return prm.mts_speed * g.normalized();
+  for (int a = -1; a <= 1; ++a)
+    for (int b = -1; b <= 1; ++b)
+      if (a != 0 || b != 0) counts[mts_index(a, b)] = visible_count_at(s, T.R, T.p + prm.mts_spacing * (a * ex + b * ey));
+  return prm.mts_speed * move_to_see_direction(counts, ex, ey, prm.mts_spacing);
 }
 
 }  // namespace

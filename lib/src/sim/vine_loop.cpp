@@ -2,12 +2,15 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
 
 #include "unveil/control/barrier.hpp"
+#include "unveil/control/move_to_see.hpp"
+#include "unveil/control/params.hpp"
 #include "unveil/control/roi.hpp"
 #include "unveil/core/error.hpp"
 
@@ -29,6 +32,7 @@ const char* to_string(VineController c) {
     case VineController::paper: return "paper";
     case VineController::reach_only: return "reach-only";
     case VineController::persistent: return "persistent-unveil";
+    case VineController::move_to_see: return "move-to-see";
   }
   return "?";
 }
@@ -43,7 +47,8 @@ VineController parse_vine_controller(const std::string& text, const std::string&
   if (text == "paper") return VineController::paper;
   if (text == "reach-only") return VineController::reach_only;
   if (text == "persistent-unveil") return VineController::persistent;
-  throw Error(what + ": '" + text + "' must be paper, reach-only or persistent-unveil");
+  if (text == "move-to-see") return VineController::move_to_see;
+  throw Error(what + ": '" + text + "' must be paper, reach-only, persistent-unveil or move-to-see");
 }
 
 Twist saturate_v_c2(const Twist& v_c2, double max_linear, double max_angular, bool* saturated) {
@@ -272,6 +277,8 @@ std::string VineLoopConfig::validate() const {
     return os.str();
   }
   if (q0 && !q0->allFinite()) return "q0: not finite";
+  if (!std::isfinite(mts_spacing) || mts_spacing <= 0.0) return invalid_field("mts_spacing", mts_spacing, "finite and positive");
+  if (!std::isfinite(mts_speed) || mts_speed <= 0.0) return invalid_field("mts_speed", mts_speed, "finite and positive");
   for (const auto& w : camera_outages)
     if (!std::isfinite(w.first) || !std::isfinite(w.second) || w.first < 0.0 || w.second <= w.first) {
       os << "camera_outages: [" << w.first << ", " << w.second << "): must be finite with 0 <= t0 < t1";
@@ -319,6 +326,37 @@ DepthView depth_view(const Cloud& frame, const Intrinsics& full, int every) {
 }  // namespace
 
 namespace {
+std::size_t count_valid(const Points& pts) {
+  std::size_t n = 0;
+  for (const Eigen::Vector3d& p : pts) n += is_valid_point(p) ? 1 : 0;
+  return n;
+}
+}  // namespace
+
+std::size_t vine_ooi_count(VirtualRealSense& cam, const Eigen::Isometry3d& T_world_cam, int every, double ooi_range_m) {
+  SegmentParams seg;
+  seg.ooi_range_m = ooi_range_m;
+  return count_valid(classify_frame(cam.render(T_world_cam).cloud, every, seg).ooi);
+}
+
+MoveToSeeView vine_move_to_see(VirtualRealSense& cam, const Eigen::Isometry3d& T_world_cam, double spacing, int every,
+                               double ooi_range_m, long centre) {
+  MoveToSeeView v;
+  for (int a = -1; a <= 1; ++a)
+    for (int b = -1; b <= 1; ++b) {
+      std::size_t& n = v.counts[mts_index(a, b)];
+      if (a == 0 && b == 0 && centre >= 0) {
+        n = static_cast<std::size_t>(centre);
+        continue;
+      }
+      const Eigen::Vector3d offset(spacing * a, spacing * b, 0.0);
+      n = vine_ooi_count(cam, T_world_cam * Eigen::Translation3d(offset), every, ooi_range_m);
+    }
+  v.direction = move_to_see_direction(v.counts, Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), spacing);
+  return v;
+}
+
+namespace {
 
 /// One closed-loop run: the state shared by its steps (setup, capture, per-cycle v_c2, robot
 /// cycle, end state), each a member function.
@@ -336,6 +374,7 @@ class VineRun {
   void submit_frame_v_c2(double t, double latency, const Eigen::Isometry3d& T_world_cam);
   void record_frame(double t, double latency, const Eigen::Isometry3d& T_world_cam, const Frame& f);
   void every_cycle_v_c2(double t, const Eigen::Isometry3d& T_world_cam);
+  Eigen::Vector3d move_to_see_step(const Eigen::Isometry3d& T_world_cam);
   void robot_cycle(long i, double t, const Eigen::Isometry3d& T_world_cam, bool capture);
   void finish();
   void timing_figures();
@@ -358,6 +397,7 @@ class VineRun {
   const bool columns_;
   VirtualRealSense cam_;
   std::optional<VirtualRealSense> truth_cam_;
+  std::optional<VirtualRealSense> mts_cam_;  // move-to-see's virtual cameras
   VinePipelineParams pp_;
   VineSummary sum_;
   const double dt_;
@@ -433,6 +473,7 @@ VineRun::VineRun(const VineScene& scene, const VineLoopConfig& config, VineLoopO
       dist_(static_cast<std::size_t>(cycles_) + 1),
       theta_(dist_.size()) {
   if (config.full_truth) truth_cam_.emplace(scene, config.render);
+  if (config.controller == VineController::move_to_see) mts_cam_.emplace(scene, camera_params(config));
   pp_.every = 1;  // the loop hands the pipeline the undersampled frame (and times the undersampling)
   pp_.ooi_range_m = config.ooi_range_m;
   pp_.control = control_;
@@ -528,6 +569,21 @@ void VineRun::submit_frame_v_c2(double t, double latency, const Eigen::Isometry3
     sum_.hold_frames += ps.holding ? 1 : 0;
     sum_.memory_voxels_final = static_cast<long>(ps.memory_size);
   }
+  if (config_.controller == VineController::move_to_see) {
+    Twist v = Twist::Zero();
+    v.head<3>() = move_to_see_step(T_world_cam);
+    loop_.submit_v_c2(v, t, t + latency);
+  }
+}
+
+Eigen::Vector3d VineRun::move_to_see_step(const Eigen::Isometry3d& T_world_cam) {
+  // The centre's count is the in-hand frame's; the virtual cameras render at its time and seed.
+  mts_cam_->params().time_s = cam_.params().time_s;
+  mts_cam_->params().seed = cam_.params().seed;
+  const long centre = static_cast<long>(count_valid(latest_.ooi));
+  const MoveToSeeView v =
+      vine_move_to_see(*mts_cam_, T_world_cam, config_.mts_spacing, columns_ ? 1 : config_.every, config_.ooi_range_m, centre);
+  return config_.mts_speed * v.direction;
 }
 
 void VineRun::record_frame(double t, double latency, const Eigen::Isometry3d& T_world_cam, const Frame& f) {

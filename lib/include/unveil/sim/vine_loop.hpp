@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <functional>
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,14 +40,18 @@ enum class V2Rate {
 };
 /// The controller: the paper's u_c = v_c1 + v_c2 (eq. (1)); v_c1 alone (eq. (3)); or the
 /// persistent-unveil controller, the paper's structure with the additions of control/persistent.hpp
-/// (memory of the OOI, normalised v_c2, stand-off and clearance, patience).
-enum class VineController { paper, reach_only, persistent };
+/// (memory of the OOI, normalised v_c2, stand-off and clearance, patience); or move-to-see, the
+/// Section V baseline's rule (3D Move To See, control/move_to_see.hpp) in place of v_c2: nine
+/// cameras (a 3x3 array around the in-hand one, in its image plane, mts_spacing apart) rendered
+/// and classified by the same pipeline, the camera moved at mts_speed along the least-squares
+/// gradient of their OOI counts, with v_c1 as for the other controllers.
+enum class VineController { paper, reach_only, persistent, move_to_see };
 
 const char* to_string(V2Rate r);
 const char* to_string(VineController c);
 /// "paper" / "every-cycle"; throws Error naming `what` and the text otherwise.
 V2Rate parse_v2_rate(const std::string& text, const std::string& what = "--rate");
-/// "paper" / "reach-only" / "persistent-unveil"; throws Error naming `what` and the text otherwise.
+/// "paper" / "reach-only" / "persistent-unveil" / "move-to-see"; throws Error naming `what` and the text otherwise.
 VineController parse_vine_controller(const std::string& text, const std::string& what = "--controller");
 
 /// The perception pipeline of Section VI from a camera frame to v_c2.
@@ -141,6 +146,10 @@ struct VineLoopConfig {
   /// The additions of the persistent-unveil controller (used only by VineController::persistent,
   /// whose v_c2 is bounded by construction and not saturated).
   PersistentParams persistent;
+  /// move-to-see: spacing of the 3x3 array of virtual cameras [m] and the camera's speed along
+  /// the gradient [m/s]; Section V's 0.1 m and 0.3 m/s scaled by the ROI radii (0.4 / 3.262).
+  double mts_spacing = 0.012;
+  double mts_speed = 0.037;
   /// Settling: distance to the ROI centre at most r + settle_tol_m and theta below settle_theta.
   double settle_tol_m = 0.005;
   double settle_theta_rad = 0.05;
@@ -223,6 +232,23 @@ struct VineSummary {
   int search_frames = 0;  ///< frames moving towards a view chosen by the search
   double min_obstacle_distance_m = 0.0;
 };
+
+/// OOI points (valid, label 1) the pipeline's classification finds in the frame `cam` renders from
+/// T_world_cam at its params() (time, seed); `every`: the undersampling applied first (1 for a
+/// camera that renders only the kept columns).
+std::size_t vine_ooi_count(VirtualRealSense& cam, const Eigen::Isometry3d& T_world_cam, int every, double ooi_range_m);
+
+/// move-to-see's view of one frame: the OOI counts of the 3x3 array of virtual cameras at
+/// T_world_cam * (spacing a, spacing b, 0) (mts_index(a, b) order) and the camera-frame unit
+/// direction move_to_see_direction gives (zero at a local maximum).
+struct MoveToSeeView {
+  std::array<std::size_t, 9> counts{};
+  Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+};
+/// Renders the eight virtual cameras around T_world_cam with `cam` (same time and seed); the
+/// centre's count is `centre` when >= 0 (the in-hand frame's own), else rendered as well.
+MoveToSeeView vine_move_to_see(VirtualRealSense& cam, const Eigen::Isometry3d& T_world_cam, double spacing, int every,
+                               double ooi_range_m, long centre = -1);
 
 /// Runs the loop on `scene`. The observer, if any, sees every cycle and every frame.
 VineSummary run_vine_loop(const VineScene& scene, const VineLoopConfig& config, VineLoopObserver* observer = nullptr);
