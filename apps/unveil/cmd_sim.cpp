@@ -285,7 +285,7 @@ const Registrar reg(
       sub.add_option("--preset", o->preset, "scene generator (only 'paper', Section V)");
       sub.add_option("--scenes", o->scenes, "number of scenes N of the whole run");
       sub.add_option("--seed", o->seed, "run seed S; scene i depends only on (S, i)");
-      sub.add_option("--controller", o->controller, "paper | reach-only | move-to-see");
+      sub.add_option("--controller", o->controller, "paper | reach-only | move-to-see | persistent-unveil (v_c1 + the OOI memory and normalised v_c2 of docs/controller.md) (default paper)");
       sub.add_option("--jobs", o->jobs, "worker threads (results do not depend on it)");
       sub.add_option("--shard", o->shard, "I/K: run only the I-th (1-based) of K disjoint slices of the N scenes");
       sub.add_option("--out", o->out, "directory for scenes.csv, summary.json and the PNG figures");

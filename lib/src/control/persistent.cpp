@@ -419,6 +419,15 @@ ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen:
 // ------------------------------------------------------------------------------------------------
 // One frame
 
+Eigen::Vector3d field_velocity(const OcclusionField& field, const PersistentParams& params) {
+  Eigen::Vector3d v = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d& a = field.mean_push;
+  const double na = a.norm();
+  if (na > params.dead_zone) v = params.v_max * ((na - params.dead_zone) / na) * a;
+  if (v.norm() > params.v_max) v *= params.v_max / v.norm();
+  return v;
+}
+
 PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_cam, const Eigen::Isometry3d& T_world_cam,
                                const Eigen::Vector3d& p_world_roi, double roi_radius, double range, double t, long frame,
                                const DepthView* depth, double d_c, double samples_per_sr, const PersistentParams& params,
@@ -480,10 +489,7 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
     v = params.search_gain * (R_cam_world * (state.plan.p_world_target - p_world_cam));
     if (v.norm() > params.search_speed) v *= params.search_speed / v.norm();
   } else {
-    const Eigen::Vector3d& a = out.field.mean_push;
-    const double na = a.norm();
-    if (na > params.dead_zone) v = params.v_max * ((na - params.dead_zone) / na) * a;
-    if (v.norm() > params.v_max) v *= params.v_max / v.norm();
+    v = field_velocity(out.field, params);
   }
   if (params.standoff) v = tangential(v, p_cam_roi);
   v += clearance_velocity(obstacles_cam, samples_per_sr, params, &out.nearest_obstacle);

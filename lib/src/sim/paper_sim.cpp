@@ -24,6 +24,7 @@ const char* controller_name(SimController c) {
     case SimController::paper: return "paper";
     case SimController::reach_only: return "reach-only";
     case SimController::move_to_see: return "move-to-see";
+    case SimController::persistent: return "persistent-unveil";
   }
   return "?";
 }
@@ -32,7 +33,8 @@ SimController parse_controller(const std::string& name) {
   if (name == "paper") return SimController::paper;
   if (name == "reach-only") return SimController::reach_only;
   if (name == "move-to-see") return SimController::move_to_see;
-  throw std::invalid_argument("controller '" + name + "': must be paper, reach-only or move-to-see");
+  if (name == "persistent-unveil") return SimController::persistent;
+  throw std::invalid_argument("controller '" + name + "': must be paper, reach-only, move-to-see or persistent-unveil");
 }
 
 ControlParams paper_control_params() {
@@ -45,6 +47,16 @@ ControlParams paper_control_params() {
   p.roi_radius = 3.262;
   p.r_hat_min = 1e-2;   // see the header
   p.lever_min = 1e-6;
+  return p;
+}
+
+PersistentParams paper_persistent_params() {
+  PersistentParams p;
+  p.kernel = 0.3;
+  p.neighbour = 0.1;
+  p.v_max = 0.3;
+  p.dead_zone = 0.0;
+  p.memory_voxel = 0.01;  // below the samples' spacing: one sample per voxel
   return p;
 }
 
@@ -66,11 +78,14 @@ std::string SimParams::validate() const {
                    {"v_c2_tolerance_fraction", v_c2_tolerance_fraction},
                    {"mts_spacing", mts_spacing},
                    {"mts_speed", mts_speed},
-                   {"mts_period", mts_period}};
+                   {"mts_period", mts_period},
+                   {"persistent_period", persistent_period},
+                   {"persistent_samples_per_sr", persistent_samples_per_sr}};
   for (const F& f : pos)
     if (!std::isfinite(f.v) || f.v <= 0.0) return bad(f.n, f.v, "finite and positive");
   if (!std::isfinite(settle_hold) || settle_hold < 0.0) return bad("settle_hold", settle_hold, "non-negative");
   if (dt > 0.05) return bad("dt", dt, "at most 0.05 s");
+  if (const std::string e = persistent.validate(); !e.empty()) return "persistent." + e;
   return {};
 }
 
@@ -195,6 +210,7 @@ class SceneRun {
   void record(const Pose& T, double frac);
   void update_held(const Pose& T, bool set_changed);
   void paper_v_c2(const Pose& T);
+  void persistent_v_c2(const Pose& T);
   bool integrate(const Pose& T, Twist u1, std::size_t step);
   void finish(std::vector<char>* final_mask);
 
@@ -217,6 +233,8 @@ class SceneRun {
   double v2_tol_ = -1.0;  // < 0: evaluate at the next step
   Points ooi_cam_, obs_cam_;
   double t_mts_ = -1e9;
+  OoiMemory memory_;  // persistent-unveil: the samples seen so far, world frame
+  long frame_ = 0;
   double t_ = 0.0;
   double below_since_ = 0.0;  // the filtered twist starts at 0, below the thresholds
   bool below_ = true;
@@ -238,7 +256,8 @@ SceneRun::SceneRun(const Scene& scene, SimController controller, const SimParams
       cp_(prm.control),
       decay_(std::exp(prm.pole * prm.dt)),
       mean_weight_((decay_ - 1.0) / (prm.pole * prm.dt)),  // mean of exp(a s) over the step / 1
-      ramp_weight_((1.0 - mean_weight_) / (1.0 - decay_)) {  // -> 1/2 as dt -> 0
+      ramp_weight_((1.0 - mean_weight_) / (1.0 - decay_)),  // -> 1/2 as dt -> 0
+      memory_(prm.persistent) {
   res_.index = scene.index;
   ooi_cam_.reserve(n_ooi_);
   obs_cam_.reserve(scene.p_world_obstacles.size());
@@ -289,7 +308,34 @@ void SceneRun::update_held(const Pose& T, bool set_changed) {
       held_world_.head<3>() = move_to_see_velocity(scene_, T, prm_);
       t_mts_ = t_;
     }
+  } else if (controller_ == SimController::persistent) {
+    if (t_ - t_mts_ >= prm_.persistent_period - 1e-12) {
+      persistent_v_c2(T);
+      t_mts_ = t_;
+    }
   }
+}
+
+void SceneRun::persistent_v_c2(const Pose& T) {
+  // Additions 1 and 2 of control/persistent.hpp: the visible samples join the memory (no depth
+  // image, so nothing contradicts a sample: they do not move), and the normalised field of every
+  // remembered sample against the sphere centres gives the unveiling motion.
+  Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
+  T_world_cam.linear() = T.R;
+  T_world_cam.translation() = T.p;
+  ooi_cam_.clear();
+  for (std::size_t i = 0; i < n_ooi_; ++i)
+    if (vis_.visible()[i]) ooi_cam_.push_back(T.to_cam(scene_.p_world_ooi[i]));
+  const PersistentParams& pp = prm_.persistent;
+  if (pp.memory) memory_.update(ooi_cam_, T_world_cam, nullptr, frame_++);
+  const Points pts = pp.memory ? memory_.points_in(T_world_cam) : ooi_cam_;
+  obs_cam_.clear();
+  for (const auto& o : scene_.p_world_obstacles) obs_cam_.push_back(T.to_cam(o));
+  const OcclusionField f = occlusion_field(pts, obs_cam_, cp_.d_c, prm_.persistent_samples_per_sr, pp);
+  Twist v = Twist::Zero();
+  v.head<3>() = field_velocity(f, pp);
+  held_world_ = to_world(T, v);
+  ++res_.v_c2_evaluations;
 }
 
 void SceneRun::paper_v_c2(const Pose& T) {

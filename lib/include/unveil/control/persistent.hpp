@@ -146,6 +146,10 @@ struct OcclusionField {
 OcclusionField occlusion_field(const Points& ooi, const Points& obstacles, double d_c, double samples_per_sr,
                                const PersistentParams& params);
 
+/// Addition 2's unveiling motion: the camera-frame linear velocity v_max (|a| - dead_zone) / |a| a
+/// for the mean push a of the field (zero inside the dead zone), at most v_max.
+Eigen::Vector3d field_velocity(const OcclusionField& field, const PersistentParams& params);
+
 /// Addition 3, beside eq. (3): the outward push k_s (r - depth - |p_r|) (-p_r / |p_r|) when the
 /// camera is deeper than r - depth in the ROI (p_r: ROI centre, camera frame); zero otherwise and
 /// when depth <= 0 (off).

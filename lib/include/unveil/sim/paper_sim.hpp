@@ -3,6 +3,11 @@
 //   paper        u_c = v_c1 + v_c2, eq. (1), low-pass filtered (pole -10) and applied as the body
 //                twist of the free-flying camera;
 //   reach-only   u_c = v_c1, eq. (3): the paper's controller without its contribution v_c2;
+//   persistent-unveil  v_c1 + the persistent-unveil v_c2 (control/persistent.hpp) for a free-flying
+//                camera: the memory of the OOI samples seen so far (addition 1) and the normalised
+//                occlusion field (addition 2) over the sphere centres, evaluated every
+//                persistent_period; the additions for an arm with a tool (stand-off, clearance,
+//                joint-limit roll) and the search over a dense obstacle map do not apply here;
 //   move-to-see  a 3D Move To See-style baseline (Lehnert et al., IROS 2019): a virtual 3x3 array
 //                of cameras in the camera's x-y plane around the current pose, the gradient of the
 //                visible OOI count estimated from them by finite differences (least squares), the
@@ -27,13 +32,14 @@
 #include <vector>
 
 #include "unveil/control/params.hpp"
+#include "unveil/control/persistent.hpp"
 #include "unveil/render/paper_scene.hpp"
 
 namespace unveil {
 
-enum class SimController { paper, reach_only, move_to_see };
+enum class SimController { paper, reach_only, move_to_see, persistent };
 
-/// "paper", "reach-only", "move-to-see".
+/// "paper", "reach-only", "move-to-see", "persistent-unveil".
 const char* controller_name(SimController c);
 /// Inverse of controller_name; throws std::invalid_argument naming the bad text.
 SimController parse_controller(const std::string& name);
@@ -49,6 +55,10 @@ SimController parse_controller(const std::string& name);
 /// in dt (success 62-65 % for dt = 2, 1, 0.5 ms on 1000 scenes); with 0.01 they do (99.0-99.4 %).
 /// With the FOV limit off and the radius calibrated to 0.1082 >= d_c, no clamp ever acts.
 ControlParams paper_control_params();
+
+/// The persistent-unveil parameters for Section V's scale (ROI 3.262 m, d_0 = 0.3 m): kernel d_0,
+/// neighbour 0.1 m, v_max 0.3 m/s (move-to-see's speed), no dead zone (success needs every sample).
+PersistentParams paper_persistent_params();
 
 struct SimParams {
   ControlParams control = paper_control_params();
@@ -68,6 +78,12 @@ struct SimParams {
   double mts_spacing = 0.1;     ///< move-to-see: spacing of the 3x3 virtual camera array [m]
   double mts_speed = 0.3;       ///< move-to-see: camera speed along the gradient [m/s]
   double mts_period = 0.02;     ///< move-to-see: the gradient is re-estimated every mts_period [s]
+  /// persistent-unveil: its parameters scaled to Section V (paper_persistent_params()), the period
+  /// of its v_c2 [s] and the samples per steradian that make a sphere centre's weight A_o of
+  /// eq. (8)'s extension kernel^2 / 6 at 1.8 m (a sphere on the ray pushes at full speed).
+  PersistentParams persistent = paper_persistent_params();
+  double persistent_period = 0.02;
+  double persistent_samples_per_sr = 216.0;
 
   /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;
