@@ -22,6 +22,7 @@
 
 #include "common.hpp"
 #include "registry.hpp"
+#include "replay_inputs.hpp"
 #include "unveil/control/roi.hpp"
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/core/error.hpp"
@@ -40,6 +41,8 @@ struct Options {
   std::string shard;
   int threads = 0;
   bool clamps = false;
+  ReplayInputOptions input;  ///< PCD directories and bags (replay_inputs.hpp)
+  bool input_options_given = false;
 };
 
 long parse_count(const std::string& text, const std::string& what, long lo) { return parse_integer(text, what, lo, 1e9); }
@@ -50,6 +53,8 @@ struct Outcome {
 };
 
 int run(const Options& o) {
+  if (!is_vine_recording(o.dir)) return run_replay_input(o.dir, o.input, o.jobs, o.shard, o.threads);
+  if (o.input_options_given) throw Error(o.dir + ": a recording of unveil vine --out takes its ROI and parameters from summary.json");
   const int jobs = static_cast<int>(parse_count(o.jobs, "--jobs", 1));
   if (o.threads < 0) throw Error("--threads = " + std::to_string(o.threads) + ": must be >= 0 (0: all)");
   long shard_i = 1, shard_k = 1;
@@ -175,11 +180,11 @@ int run(const Options& o) {
 }
 
 const Registrar reg("replay",
-                    "Offline processing of a recorded vine run: per frame the pipeline, v_c1, v_c2 and u_c as one JSON "
-                    "line (frame order); --jobs, --shard I/K",
+                    "Offline processing of a recording (unveil vine --out, or a directory of PCD files): per frame the "
+                    "pipeline, v_c1, v_c2 and u_c as one JSON line (frame order); --jobs, --shard I/K",
                     [](CLI::App& sub) -> std::function<int()> {
                       auto o = std::make_shared<Options>();
-                      sub.add_option("dir", o->dir, "the recording (unveil vine --out DIR)")->required();
+                      sub.add_option("dir", o->dir, "the recording: unveil vine --out DIR, or a directory of PCD files")->required();
                       sub.add_option("--jobs", o->jobs, "frames processed in parallel (default 1)");
                       sub.add_option("--shard", o->shard,
                                      "I/K: process only the I-th (1..K) of K contiguous blocks of frames; the K outputs "
@@ -187,7 +192,11 @@ const Registrar reg("replay",
                       sub.add_option("--threads", o->threads, "pipeline threads with --jobs 1 (0: all)");
                       sub.add_flag("--clamps", o->clamps,
                                    "add the share of v_c2 carried by the r_hat_min / lever_min clamps (slow: every pair)");
-                      return [o] { return run(*o); };
+                      add_replay_input_options(sub, o->input);
+                      return [o, &sub] {
+                        o->input_options_given = o->input.any_given(sub);
+                        return run(*o);
+                      };
                     });
 
 }  // namespace

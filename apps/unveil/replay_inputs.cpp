@@ -1,0 +1,229 @@
+#include "replay_inputs.hpp"
+
+#include <omp.h>
+
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+#include <tuple>
+
+#include "unveil/control/prune.hpp"
+#include "unveil/core/error.hpp"
+#include "unveil/io/cli_parse.hpp"
+#include "unveil/io/sequence.hpp"
+#include "unveil/perception/stages.hpp"
+
+namespace fs = std::filesystem;
+
+namespace unveil::app {
+namespace {
+
+const char* const kInputOnlyOptions[] = {"--roi", "--roi-world", "--poses", "--topic", "--world-frame", "--every",
+                                         "--hue", "--sat", "--val", "--ooi-range", "--dc", "--d0", "--k", "--kp",
+                                         "--ko", "--radius", "--r-hat-min", "--lever-min", "--config"};
+
+/// A directory of PCD files, with the camera poses of an optional TUM trajectory.
+class PcdDirectorySource : public FrameSource {
+ public:
+  PcdDirectorySource(const std::string& dir, const std::string& poses_path) : frames_(list_pcd_sequence(dir)) {
+    if (poses_path.empty()) return;
+    poses_ = read_tum(poses_path);
+    poses_name_ = poses_path;
+    for (const auto& f : frames_) by_stamp_ = by_stamp_ && f.stamp.has_value();
+    if (!by_stamp_ && poses_.size() < frames_.size())
+      throw Error(poses_path + ": " + std::to_string(poses_.size()) + " poses for " + std::to_string(frames_.size()) +
+                  " frames without stamps in their names (matched by order, so one pose per frame is needed)");
+  }
+  std::size_t size() const override { return frames_.size(); }
+  InputFrame frame(std::size_t i) const override { return {frames_[i].name, frames_[i].stamp}; }
+  PcdCloud load(std::size_t i) const override { return read_pcd(frames_[i].path); }
+  Eigen::Isometry3d pose(std::size_t i) const override {
+    if (poses_name_.empty()) throw Error("--roi-world needs the camera poses: --poses FILE (TUM trajectory)");
+    if (!by_stamp_) return poses_[i].T;
+    const auto T = pose_at_stamp(poses_, *frames_[i].stamp);
+    if (!T) {
+      std::ostringstream msg;
+      msg.precision(17);
+      msg << "stamp " << *frames_[i].stamp << " is outside the trajectory " << poses_name_ << " ["
+          << poses_.front().stamp << ", " << poses_.back().stamp << "]";
+      throw Error(msg.str());
+    }
+    return *T;
+  }
+
+ private:
+  std::vector<SequenceFrame> frames_;
+  std::vector<StampedPose> poses_;
+  std::string poses_name_;
+  bool by_stamp_ = true;
+};
+
+std::pair<int, int> int_range(const std::string& text, const char* what) {
+  const auto v = parse_number_list(text, 2, what);
+  const long lo = parse_integer(CLI::detail::to_string(v[0]), what, -1000000, 1e6);
+  const long hi = parse_integer(CLI::detail::to_string(v[1]), what, -1000000, 1e6);
+  return {static_cast<int>(lo), static_cast<int>(hi)};
+}
+
+SegmentParams segment_params(const ReplayInputOptions& o) {
+  SegmentParams p;
+  if (!o.hue.empty()) std::tie(p.hsv.hue_lo, p.hsv.hue_hi) = int_range(o.hue, "--hue");
+  if (!o.sat.empty()) std::tie(p.hsv.sat_lo, p.hsv.sat_hi) = int_range(o.sat, "--sat");
+  if (!o.val.empty()) std::tie(p.hsv.val_lo, p.hsv.val_hi) = int_range(o.val, "--val");
+  if (!o.ooi_range.empty()) p.ooi_range_m = parse_number(o.ooi_range, "--ooi-range");
+  const std::string err = p.validate();
+  if (!err.empty()) throw Error("bad threshold: " + err);
+  return p;
+}
+
+/// What one frame needs besides its cloud: the stages' parameters and where the ROI is.
+struct FrameJob {
+  int every = 5;
+  SegmentParams segment;
+  ControlParams control;
+  std::optional<Eigen::Vector3d> roi_cam, roi_world;
+  int threads = 0;
+};
+
+FrameJob frame_job(const ReplayInputOptions& o, int threads) {
+  FrameJob job;
+  if (o.every < 1) throw Error("--every = " + std::to_string(o.every) + ": must be an integer >= 1");
+  job.every = o.every;
+  job.segment = segment_params(o);
+  std::optional<Eigen::Vector3d> roi_file;
+  job.control = o.control.resolve(&roi_file);
+  if (!o.roi.empty() && !o.roi_world.empty()) throw Error("--roi and --roi-world: give one of them");
+  const auto xyz = [](const std::string& text, const char* what) {
+    const auto v = parse_number_list(text, 3, what);
+    return Eigen::Vector3d(v[0], v[1], v[2]);
+  };
+  if (!o.roi.empty()) job.roi_cam = xyz(o.roi, "--roi");
+  else if (!o.roi_world.empty()) job.roi_world = xyz(o.roi_world, "--roi-world");
+  else if (roi_file) job.roi_cam = *roi_file;
+  else throw Error("the ROI is required: --roi X,Y,Z (camera frame), --roi-world X,Y,Z, or roi: [x, y, z] in --config");
+  job.threads = threads;
+  return job;
+}
+
+/// The frame's JSON line: the stages of the shell pipeline on its cloud. Throws Error on a bad frame.
+std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob& job) {
+  const InputFrame f = src.frame(i);
+  const auto t0 = std::chrono::steady_clock::now();
+  const PcdCloud pc = src.load(i);
+  const auto t1 = std::chrono::steady_clock::now();
+  const Eigen::Vector3d p_r = job.roi_cam ? *job.roi_cam : Eigen::Vector3d(src.pose(i).inverse() * *job.roi_world);
+  const auto t2 = std::chrono::steady_clock::now();
+  LabeledPoints pts;
+  if (pc.has_label) {
+    pts = split_by_label(undersample(pc.cloud, job.every));
+  } else {
+    if (!pc.has_rgb) throw Error("the cloud has neither a label nor an rgb field (segmentation needs colour)");
+    pts = classify_frame(pc.cloud, job.every, job.segment);
+  }
+  const ControlOutput out = control_law_pruned(p_r, pts.ooi, pts.obstacles, job.control, kFastestPrune, job.threads);
+  const auto t3 = std::chrono::steady_clock::now();
+  const auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+  nlohmann::json j;
+  j["index"] = i;
+  j["stamp"] = f.stamp ? nlohmann::json(*f.stamp) : nlohmann::json(nullptr);
+  j["source"] = f.source;
+  j["n"] = out.n;
+  j["m"] = out.m;
+  j["pairs"] = out.pairs;
+  j["v_c1"] = vec_json(out.v_c1);
+  j["v_c2"] = vec_json(out.v_c2);
+  j["u_c"] = vec_json(out.u_c);
+  j["ms"] = ms(t2, t3);
+  j["read_ms"] = ms(t0, t1);
+  return j.dump();
+}
+
+/// The frames [first, last) of shard I/K ("" is the whole).
+std::pair<std::size_t, std::size_t> shard_range(const std::string& shard, std::size_t n) {
+  if (shard.empty()) return {0, n};
+  const auto slash = shard.find('/');
+  if (slash == std::string::npos) throw Error("--shard '" + shard + "': must be I/K, e.g. 2/8");
+  const auto i = static_cast<std::size_t>(parse_integer(shard.substr(0, slash), "--shard I", 1, 1e9));
+  const auto k = static_cast<std::size_t>(parse_integer(shard.substr(slash + 1), "--shard K", 1, 1e9));
+  if (i > k) throw Error("--shard '" + shard + "': I must be between 1 and K");
+  return {n * (i - 1) / k, n * i / k};
+}
+
+}  // namespace
+
+bool ReplayInputOptions::any_given(const CLI::App& sub) const {
+  for (const char* name : kInputOnlyOptions)
+    if (sub.count(name) > 0) return true;
+  return false;
+}
+
+void add_replay_input_options(CLI::App& sub, ReplayInputOptions& o) {
+  const SegmentParams d;
+  const auto pair = [](int a, int b) { return std::to_string(a) + "," + std::to_string(b); };
+  sub.add_option("--roi", o.roi, "PCD directory or bag: ROI centre X,Y,Z [m] in the camera frame of every frame");
+  sub.add_option("--roi-world", o.roi_world,
+                 "PCD directory or bag: ROI centre X,Y,Z [m] in the world frame (needs the camera poses: --poses, or tf)");
+  sub.add_option("--poses", o.poses,
+                 "PCD directory: the camera in the world frame, TUM trajectory (timestamp tx ty tz qx qy qz qw), "
+                 "matched by stamp when every file name is a time in seconds, else by order");
+  sub.add_option("--topic", o.topic, "bag: the PointCloud2 topic (needed when the bag holds several)");
+  sub.add_option("--world-frame", o.world_frame, "bag: the tf frame of --roi-world (default world)");
+  sub.add_option("--every", o.every, "PCD directory or bag: keep every K-th point, as unveil undersample (default 5)");
+  sub.add_option("--hue", o.hue, "segmentation of clouds without label: hue LO,HI (default " + pair(d.hsv.hue_lo, d.hsv.hue_hi) + ")");
+  sub.add_option("--sat", o.sat, "... saturation LO,HI (default " + pair(d.hsv.sat_lo, d.hsv.sat_hi) + ")");
+  sub.add_option("--val", o.val, "... value LO,HI (default " + pair(d.hsv.val_lo, d.hsv.val_hi) + ")");
+  sub.add_option("--ooi-range", o.ooi_range, "... OOI detection range [m] (default " + CLI::detail::to_string(d.ooi_range_m) + ")");
+  o.control.add_to(sub);
+}
+
+bool is_vine_recording(const std::string& input) {
+  std::error_code ec;
+  return fs::is_directory(input, ec) && fs::exists(fs::path(input) / "summary.json", ec);
+}
+
+std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const ReplayInputOptions& o) {
+  std::error_code ec;
+  if (fs::is_directory(input, ec)) {
+    if (!o.topic.empty()) throw Error("--topic: " + input + " is a directory of PCD files, not a bag");
+    return std::make_unique<PcdDirectorySource>(input, o.poses);
+  }
+  if (!fs::exists(input, ec)) throw Error(input + ": no such file or directory");
+  throw Error(input + ": not a recording unveil reads (a directory of PCD files or of `unveil vine --out`)");
+}
+
+int run_replay_input(const std::string& input, const ReplayInputOptions& o, const std::string& jobs_text,
+                     const std::string& shard, int threads) {
+  const int jobs = static_cast<int>(parse_integer(jobs_text, "--jobs", 1, 1e9));
+  if (threads < 0) throw Error("--threads = " + std::to_string(threads) + ": must be >= 0 (0: all)");
+  FrameJob job = frame_job(o, jobs > 1 ? 1 : threads);
+  const std::unique_ptr<FrameSource> src = open_frame_source(input, o);
+  const auto [first, last] = shard_range(shard, src->size());
+  const long n = static_cast<long>(last - first);
+  int failed = 0;
+  // Frames in parallel, lines in frame order: each thread waits in the ordered block for its turn.
+#pragma omp parallel for ordered schedule(dynamic, 1) num_threads(jobs) reduction(+ : failed)
+  for (long k = 0; k < n; ++k) {
+    const std::size_t i = first + static_cast<std::size_t>(k);
+    std::string line, error;
+    try {
+      line = process_frame(*src, i, job);
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+#pragma omp ordered
+    {
+      if (error.empty()) {
+        std::cout << line << '\n' << std::flush;
+      } else {
+        ++failed;
+        std::cerr << "unveil replay: " << src->frame(i).source << ": " << error << " (skipped)" << std::endl;
+      }
+    }
+  }
+  const std::string trailing = src->trailing_error();
+  if (!trailing.empty()) std::cerr << "unveil replay: " << trailing << std::endl;
+  if (failed > 0) std::cerr << "unveil replay: " << failed << " of " << n << " frames failed" << std::endl;
+  return failed > 0 || !trailing.empty() ? 1 : 0;
+}
+
+}  // namespace unveil::app
