@@ -1,8 +1,9 @@
 # One Catch2 executable over every tests/test_*.cpp; ctest sees each TEST_CASE on its own.
 file(GLOB UNVEIL_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp")
-add_executable(unveil_tests main.cpp support.cpp ${UNVEIL_TEST_SOURCES})
+add_executable(unveil_tests main.cpp support.cpp mcap_writer.cpp ${UNVEIL_TEST_SOURCES})
 unveil_set_options(unveil_tests)
-target_link_libraries(unveil_tests PRIVATE unveil::unveil Catch2::Catch2 nlohmann_json::nlohmann_json yaml-cpp)
+target_link_libraries(unveil_tests PRIVATE unveil::unveil Catch2::Catch2 nlohmann_json::nlohmann_json yaml-cpp
+  PkgConfig::ZSTD PkgConfig::LZ4)  # the MCAP writer of test_io_mcap.cpp
 target_compile_definitions(unveil_tests PRIVATE
   UNVEIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   UNVEIL_EXE="$<$<TARGET_EXISTS:unveil_cli>:$<TARGET_FILE:unveil_cli>>")

@@ -10,6 +10,7 @@
 #include "support.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/io/sequence.hpp"
+#include "unveil/perception/stages.hpp"
 
 using namespace unveil;
 namespace fs = std::filesystem;
@@ -66,6 +67,8 @@ std::vector<std::string> write_sequence(const std::string& dir, bool with_label,
   }
   return paths;
 }
+
+Cloud undersample_for_test(const Cloud& c) { return undersample(c, 5); }
 
 Eigen::Isometry3d camera_pose(int k) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -173,4 +176,117 @@ TEST_CASE("replay DIR: bad input gives one-line errors", "[replay][inputs]") {
   CHECK(r.exit_code == 1);
   CHECK(r.err.find(fs::path(paths[1]).filename().string()) != std::string::npos);
   CHECK(test::json_lines(r.out).size() == paths.size() - 1);
+}
+
+namespace {
+
+const char* const kMcapTopic = "/camera/camera/depth/color/points";
+
+Eigen::Isometry3d iso(const Eigen::Quaterniond& q, const Eigen::Vector3d& t) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = q.normalized().toRotationMatrix();
+  T.translation() = t;
+  return T;
+}
+
+// The camera of data/recordings/make_mcap.mjs at frame k, in closed form: world -> base_link and
+// camera_link -> optical are static, base_link -> camera_link is sampled 50 ms before and after
+// the cloud's stamp, so the stamp takes the midpoint of the two samples.
+Eigen::Isometry3d fixture_camera(int k) {
+  const auto camera_link = [](int s) {
+    const double half = 0.05 * s / 2.0;
+    return iso(Eigen::Quaterniond(std::cos(half), 0, std::sin(half), 0), Eigen::Vector3d(0.4 + 0.01 * s, -0.02 * s, 0.3));
+  };
+  const Eigen::Isometry3d T_wb = iso(Eigen::Quaterniond(std::cos(0.15), 0, 0, std::sin(0.15)), Eigen::Vector3d(0.1, 0.2, 0.8));
+  const Eigen::Isometry3d T_co = iso(Eigen::Quaterniond(0.5, -0.5, 0.5, -0.5), Eigen::Vector3d(0, 0.015, 0));
+  return T_wb * interpolate_pose(camera_link(2 * k), camera_link(2 * k + 1), 0.5) * T_co;
+}
+
+}  // namespace
+
+TEST_CASE("replay FILE.mcap: tf-chained ROI, every frame equals the shell pipeline on its PCD", "[replay][inputs][mcap]") {
+  const std::string mcap = test::source_path("data/recordings/vine.mcap");
+  const char* frames[] = {"frame_1_d045", "frame_2_d038", "frame_3_d032"};
+  const Eigen::Vector3d roi_world(0.5, 0.2, 1.0);
+  const auto r = test::run_unveil("replay '" + mcap + "' --topic " + kMcapTopic + " --every 1 --jobs 2 --roi-world " +
+                                  xyz_text(roi_world));
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto lines = test::json_lines(r.out);
+  REQUIRE(lines.size() == 3);
+  const std::string dir = test::temp_dir();
+  for (int k = 0; k < 3; ++k) {
+    // The PCD route: the same 5x-undersampled frame, without its label (the bag has none).
+    const std::string pcd = dir + "/" + frames[k] + ".pcd";
+    const PcdCloud pc = read_pcd(test::source_path(std::string("data/vine/") + frames[k] + ".pcd"));
+    write_pcd(pcd, undersample_for_test(pc.cloud), true, false);
+    CHECK(lines[static_cast<std::size_t>(k)].at("source") == kMcapTopic);
+    CHECK(lines[static_cast<std::size_t>(k)].at("stamp").get<double>() == Approx(1700000000.1 + 0.2 * k).epsilon(1e-15));
+    check_frame(lines[static_cast<std::size_t>(k)], shell_pipeline(pcd, fixture_camera(k).inverse() * roi_world, 1, false));
+    CHECK(lines[static_cast<std::size_t>(k)].at("n").get<long>() > 0);
+  }
+}
+
+TEST_CASE("extract then replay OUT_DIR --poses gives the lines of replay FILE.mcap; info", "[replay][inputs][mcap]") {
+  const std::string mcap = test::source_path("data/recordings/vine.mcap");
+  const std::string out = test::temp_dir() + "/x";
+  const auto e = test::run_unveil("extract '" + mcap + "' --topic " + kMcapTopic + " '" + out + "'");
+  INFO(e.err);
+  REQUIRE(e.exit_code == 0);
+  REQUIRE(fs::exists(out + "/1700000000.300000000.pcd"));
+  REQUIRE(fs::exists(out + "/poses.tum"));
+  CHECK(test::read_file(out + "/1700000000.300000000.pcd").find("DATA binary_compressed") != std::string::npos);
+  const std::string args = " --every 2 --roi-world 0.5,0.2,1.0";
+  const auto a = test::run_unveil("replay '" + mcap + "' --topic " + kMcapTopic + args);
+  const auto b = test::run_unveil("replay '" + out + "' --poses '" + out + "/poses.tum'" + args);
+  REQUIRE(a.exit_code == 0);
+  REQUIRE(b.exit_code == 0);
+  const auto la = test::json_lines(a.out), lb = test::json_lines(b.out);
+  REQUIRE(la.size() == 3);
+  REQUIRE(lb.size() == 3);
+  for (std::size_t k = 0; k < 3; ++k) {
+    check_frame(lb[k], la[k]);
+    CHECK(lb[k].at("stamp").get<double>() == Approx(la[k].at("stamp").get<double>()).epsilon(1e-15));
+  }
+  // The organized labeled cloud keeps its rows.
+  const std::string out2 = test::temp_dir() + "/y";
+  REQUIRE(test::run_unveil("extract '" + mcap + "' --topic /camera/labeled '" + out2 + "'").exit_code == 0);
+  const PcdCloud lab = read_pcd(out2 + "/1700000000.100000000.pcd");
+  CHECK(lab.has_label);
+  CHECK(lab.cloud.height == 2);
+  const auto info = test::run_unveil("info '" + mcap + "'");
+  REQUIRE(info.exit_code == 0);
+  const auto j = nlohmann::json::parse(info.out);
+  CHECK(j.at("messages") == 11);
+  bool found = false;
+  for (const auto& t : j.at("topics"))
+    if (t.at("name") == kMcapTopic) {
+      found = true;
+      CHECK(t.at("count") == 3);
+      CHECK(t.at("type") == "sensor_msgs/msg/PointCloud2");
+    }
+  CHECK(found);
+}
+
+TEST_CASE("replay FILE.mcap: missing topic, broken tf chain and a cut-short file", "[replay][inputs][mcap]") {
+  const std::string mcap = test::source_path("data/recordings/vine.mcap");
+  const auto none = test::run_unveil("replay '" + mcap + "' --roi 0,0,0.5");
+  CHECK(none.exit_code == 1);
+  CHECK(none.err.find("/camera/labeled") != std::string::npos);
+  const auto wrong = test::run_unveil("replay '" + mcap + "' --topic /tf --roi 0,0,0.5");
+  CHECK(wrong.exit_code == 1);
+  CHECK(wrong.err.find(kMcapTopic) != std::string::npos);
+  const auto chain = test::run_unveil("replay '" + mcap + "' --topic " + kMcapTopic + " --world-frame map --roi-world 0,0,1");
+  CHECK(chain.exit_code == 1);
+  CHECK(chain.err.find("'map'") != std::string::npos);
+  CHECK(chain.err.find("'camera_color_optical_frame'") != std::string::npos);
+  // Cut three quarters in (inside the last cloud's chunk): the clouds before, then where the file ends.
+  const std::string bytes = test::read_file(mcap);
+  const std::string cut = test::temp_dir() + "/cut.mcap";
+  test::write_text(cut, bytes.substr(0, bytes.size() * 3 / 4));
+  const auto r = test::run_unveil("replay '" + cut + "' --topic " + kMcapTopic + " --roi 0,0,0.5");
+  CHECK(r.exit_code == 1);
+  CHECK(r.err.find(cut) != std::string::npos);
+  CHECK(r.err.find('\n') == r.err.size() - 1);
+  CHECK(test::json_lines(r.out).size() >= 1);
 }

@@ -9,6 +9,7 @@
 
 #include "unveil/control/prune.hpp"
 #include "unveil/core/error.hpp"
+#include "unveil/io/bag.hpp"
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/io/sequence.hpp"
 #include "unveil/perception/stages.hpp"
@@ -36,8 +37,8 @@ class PcdDirectorySource : public FrameSource {
   }
   std::size_t size() const override { return frames_.size(); }
   InputFrame frame(std::size_t i) const override { return {frames_[i].name, frames_[i].stamp}; }
-  PcdCloud load(std::size_t i) const override { return read_pcd(frames_[i].path); }
-  Eigen::Isometry3d pose(std::size_t i) const override {
+  LoadedFrame load(std::size_t i) const override { return {read_pcd(frames_[i].path), frame(i), {}, 0}; }
+  Eigen::Isometry3d pose(std::size_t i, const LoadedFrame&) const override {
     if (poses_name_.empty()) throw Error("--roi-world needs the camera poses: --poses FILE (TUM trajectory)");
     if (!by_stamp_) return poses_[i].T;
     const auto T = pose_at_stamp(poses_, *frames_[i].stamp);
@@ -56,6 +57,33 @@ class PcdDirectorySource : public FrameSource {
   std::vector<StampedPose> poses_;
   std::string poses_name_;
   bool by_stamp_ = true;
+};
+
+/// The PointCloud2 messages of one topic of a ROS 2 recording, the camera poses from its tf.
+class BagSource : public FrameSource {
+ public:
+  BagSource(const std::string& input, const ReplayInputOptions& o, bool need_tf)
+      : bag_(input), topic_(bag_.cloud_topic(o.topic)), messages_(bag_.messages(topic_)), world_(o.world_frame) {
+    if (!o.poses.empty()) throw Error("--poses: " + input + " is a bag; the camera poses come from its /tf and /tf_static");
+    if (need_tf) tf_ = bag_.tf();
+  }
+  std::size_t size() const override { return messages_.size(); }
+  InputFrame frame(std::size_t) const override { return {topic_, std::nullopt}; }
+  LoadedFrame load(std::size_t i) const override {
+    const PointCloud2 msg = decode_pointcloud2(bag_.data(messages_[i]), RosEncoding::cdr);
+    return {pointcloud2_to_cloud(msg), {topic_, msg.stamp.seconds()}, msg.frame_id, msg.stamp.nanoseconds()};
+  }
+  Eigen::Isometry3d pose(std::size_t, const LoadedFrame& f) const override {
+    return tf_.lookup(world_, f.frame_id, f.stamp_ns);
+  }
+  std::string trailing_error() const override { return bag_.problems(); }
+
+ private:
+  RosBag bag_;
+  std::string topic_;
+  std::vector<RosBag::Message> messages_;
+  std::string world_;
+  TfBuffer tf_;
 };
 
 std::pair<int, int> int_range(const std::string& text, const char* what) {
@@ -107,11 +135,12 @@ FrameJob frame_job(const ReplayInputOptions& o, int threads) {
 
 /// The frame's JSON line: the stages of the shell pipeline on its cloud. Throws Error on a bad frame.
 std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob& job) {
-  const InputFrame f = src.frame(i);
   const auto t0 = std::chrono::steady_clock::now();
-  const PcdCloud pc = src.load(i);
+  const LoadedFrame lf = src.load(i);
+  const PcdCloud& pc = lf.pc;
+  const InputFrame& f = lf.info;
   const auto t1 = std::chrono::steady_clock::now();
-  const Eigen::Vector3d p_r = job.roi_cam ? *job.roi_cam : Eigen::Vector3d(src.pose(i).inverse() * *job.roi_world);
+  const Eigen::Vector3d p_r = job.roi_cam ? *job.roi_cam : Eigen::Vector3d(src.pose(i, lf).inverse() * *job.roi_world);
   const auto t2 = std::chrono::steady_clock::now();
   LabeledPoints pts;
   if (pc.has_label) {
@@ -183,12 +212,14 @@ bool is_vine_recording(const std::string& input) {
 
 std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const ReplayInputOptions& o) {
   std::error_code ec;
+  if (RosBag::is_bag(input)) return std::make_unique<BagSource>(input, o, !o.roi_world.empty());
   if (fs::is_directory(input, ec)) {
     if (!o.topic.empty()) throw Error("--topic: " + input + " is a directory of PCD files, not a bag");
     return std::make_unique<PcdDirectorySource>(input, o.poses);
   }
   if (!fs::exists(input, ec)) throw Error(input + ": no such file or directory");
-  throw Error(input + ": not a recording unveil reads (a directory of PCD files or of `unveil vine --out`)");
+  throw Error(input + ": not a recording unveil reads (.mcap, a rosbag2 directory, a directory of PCD files or of "
+                      "`unveil vine --out`)");
 }
 
 int run_replay_input(const std::string& input, const ReplayInputOptions& o, const std::string& jobs_text,
@@ -216,7 +247,7 @@ int run_replay_input(const std::string& input, const ReplayInputOptions& o, cons
         std::cout << line << '\n' << std::flush;
       } else {
         ++failed;
-        std::cerr << "unveil replay: " << src->frame(i).source << ": " << error << " (skipped)" << std::endl;
+        std::cerr << "unveil replay: " << src->frame(i).source << " (frame " << i << "): " << error << " (skipped)" << std::endl;
       }
     }
   }

@@ -36,15 +36,23 @@ struct InputFrame {
   std::optional<double> stamp;  ///< [s], when known
 };
 
+/// One frame as read: its cloud and what its message said of it.
+struct LoadedFrame {
+  PcdCloud pc;
+  InputFrame info;
+  std::string frame_id;  ///< the camera frame (bags), empty for PCD files
+  std::int64_t stamp_ns = 0;  ///< the cloud's header stamp (bags)
+};
+
 /// A sequence of clouds that can be read in any order from several threads at once.
 class FrameSource {
  public:
   virtual ~FrameSource() = default;
   virtual std::size_t size() const = 0;
   virtual InputFrame frame(std::size_t i) const = 0;
-  virtual PcdCloud load(std::size_t i) const = 0;
+  virtual LoadedFrame load(std::size_t i) const = 0;
   /// T_world_cam of frame i; throws Error saying why when it is not known.
-  virtual Eigen::Isometry3d pose(std::size_t i) const = 0;
+  virtual Eigen::Isometry3d pose(std::size_t i, const LoadedFrame& f) const = 0;
   /// A note for stderr once every frame is done (e.g. where a cut-short file ends); empty if none.
   virtual std::string trailing_error() const { return {}; }
 };

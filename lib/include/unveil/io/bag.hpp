@@ -1,0 +1,70 @@
+// ROS 2 recordings (an .mcap file, or a rosbag2 directory holding metadata.yaml and its .mcap
+// files) as unveil uses them: the topics, the PointCloud2 messages of one topic, and the tf tree
+// of /tf and /tf_static to find the camera in the world frame at a cloud's stamp.
+#pragma once
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "unveil/io/mcap.hpp"
+#include "unveil/io/ros_msgs.hpp"
+
+namespace unveil {
+
+struct BagTopic {
+  std::string name, type;
+  std::size_t count = 0;
+  std::uint64_t first_ns = 0, last_ns = 0;  ///< log times of the first and last message
+};
+
+/// The transforms of /tf and /tf_static: a tree, each child frame with its parent.
+class TfBuffer {
+ public:
+  void add(const TransformStamped& t, bool is_static);
+  /// T_target_source at `stamp_ns` [ns]: chained through the common ancestor, each dynamic link
+  /// interpolated between its two neighbouring samples. Throws Error naming both frames when no
+  /// chain connects them, or the link and the span when the stamp is outside a link's samples.
+  Eigen::Isometry3d lookup(const std::string& target, const std::string& source, std::int64_t stamp_ns) const;
+  bool empty() const { return links_.empty(); }
+
+ private:
+  struct Link {
+    std::string parent;
+    bool is_static = false;
+    std::vector<std::pair<std::int64_t, Eigen::Isometry3d>> samples;  ///< by stamp [ns]
+  };
+  Eigen::Isometry3d link_at(const std::string& child, const Link& l, std::int64_t stamp_ns) const;
+  std::map<std::string, Link> links_;  ///< by child frame
+};
+
+class RosBag {
+ public:
+  /// Whether `input` is a file ending in .mcap or a directory holding metadata.yaml.
+  static bool is_bag(const std::string& input);
+  /// Opens and indexes the recording; throws Error with a one-line message.
+  explicit RosBag(const std::string& input);
+
+  struct Message {
+    std::size_t file = 0;
+    const McapMessageRef* ref = nullptr;
+  };
+  const std::string& input() const { return input_; }
+  std::vector<BagTopic> topics() const;
+  /// The topic to read clouds from: `requested`, or the only PointCloud2 topic when empty. Throws
+  /// Error listing the PointCloud2 topics present otherwise.
+  std::string cloud_topic(const std::string& requested) const;
+  /// The messages of `topic`, in log-time order (over all files).
+  std::vector<Message> messages(const std::string& topic) const;
+  std::string data(const Message& m) const { return files_[m.file]->message_data(*m.ref); }
+  /// /tf and /tf_static of the whole recording.
+  TfBuffer tf() const;
+  /// Where a file of the recording stops short or could not be read (one line each); empty if none.
+  std::string problems() const;
+
+ private:
+  std::string input_;
+  std::vector<std::unique_ptr<McapReader>> files_;
+};
+
+}  // namespace unveil

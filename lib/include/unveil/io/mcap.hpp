@@ -1,0 +1,70 @@
+// A reader of MCAP files (https://mcap.dev/spec, version 0): the ROS 2 bag format. It maps the
+// file, takes the channels and the message offsets from the summary section (chunk and message
+// indexes) when the file has a complete one, and otherwise scans the data section record by
+// record, so that a file cut short (a crashed recorder) still gives every complete message before
+// the cut. Chunks may be uncompressed, zstd or lz4 (frame format). Every size read from the file
+// is checked against the file before it is used.
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace unveil {
+
+struct McapChannel {
+  std::uint16_t id = 0;
+  std::string topic, message_encoding;  ///< message_encoding: "cdr" for ROS 2
+  std::string schema_name, schema_encoding;  ///< e.g. "sensor_msgs/msg/PointCloud2", "ros2msg"
+};
+
+/// Where one message's bytes are: in the file (chunk = npos) or in a chunk's decompressed records.
+struct McapMessageRef {
+  std::uint16_t channel = 0;
+  std::uint64_t log_time = 0;  ///< [ns]
+  std::size_t chunk = static_cast<std::size_t>(-1);
+  std::uint64_t offset = 0;  ///< of the Message record (opcode byte), in the file or the chunk
+};
+
+class McapReader {
+ public:
+  /// Opens and indexes `path`; throws Error with a one-line message when it is not an MCAP file or
+  /// its first record is already broken.
+  explicit McapReader(const std::string& path);
+  ~McapReader();
+  McapReader(const McapReader&) = delete;
+  McapReader& operator=(const McapReader&) = delete;
+
+  const std::string& path() const { return path_; }
+  const std::vector<McapChannel>& channels() const { return channels_; }
+  const McapChannel* channel(std::uint16_t id) const;
+  /// Every message, ordered by log time (file order among equal times).
+  const std::vector<McapMessageRef>& messages() const { return messages_; }
+  /// The bytes of one message. Thread-safe (each thread keeps its last decompressed chunk).
+  std::string message_data(const McapMessageRef& ref) const;
+  /// Non-empty when the file does not end properly or a chunk cannot be read: where and why.
+  const std::string& truncation() const { return truncation_; }
+  bool used_summary() const { return used_summary_; }
+
+  struct Chunk {
+    std::uint64_t records_offset = 0, records_length = 0, uncompressed_size = 0;
+    std::string compression;
+  };
+
+ private:
+  bool read_summary();
+  void scan();
+  std::string decompress(const Chunk& c) const;
+
+  std::string path_;
+  const unsigned char* data_ = nullptr;
+  std::size_t size_ = 0;
+  std::vector<McapChannel> channels_;
+  std::vector<Chunk> chunks_;
+  std::vector<McapMessageRef> messages_;
+  std::string truncation_;
+  bool used_summary_ = false;
+  std::uint64_t id_ = 0;  ///< tells the per-thread chunk caches apart
+};
+
+}  // namespace unveil

@@ -1,0 +1,68 @@
+// The ROS messages unveil reads from bags: sensor_msgs/msg/PointCloud2 and tf2_msgs/msg/TFMessage,
+// decoded from ROS 2's CDR (XCDR1, little or big endian, with its 4-byte encapsulation header) or
+// from ROS 1's serialization, and a PointCloud2 turned into unveil's Cloud.
+#pragma once
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "unveil/io/pcd.hpp"
+
+namespace unveil {
+
+struct RosStamp {
+  std::int64_t sec = 0;
+  std::uint32_t nsec = 0;
+  double seconds() const { return static_cast<double>(sec) + 1e-9 * static_cast<double>(nsec); }
+  /// [ns]: exact, where a double in seconds keeps only ~0.2 us near today's epoch.
+  std::int64_t nanoseconds() const { return sec * 1000000000 + static_cast<std::int64_t>(nsec); }
+};
+
+struct PointField {
+  std::string name;
+  std::uint32_t offset = 0;
+  std::uint8_t datatype = 0;  ///< 1 INT8 2 UINT8 3 INT16 4 UINT16 5 INT32 6 UINT32 7 FLOAT32 8 FLOAT64
+  std::uint32_t count = 1;
+};
+
+struct PointCloud2 {
+  RosStamp stamp;
+  std::string frame_id;
+  std::uint32_t height = 0, width = 0;
+  std::vector<PointField> fields;
+  bool is_bigendian = false;
+  std::uint32_t point_step = 0, row_step = 0;
+  std::string data;
+  bool is_dense = false;
+};
+
+struct TransformStamped {
+  RosStamp stamp;
+  std::string parent, child;   ///< header.frame_id, child_frame_id
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< the child frame in the parent frame
+};
+
+/// Which serialization the bytes are in.
+enum class RosEncoding { cdr, ros1 };
+
+/// Decodes a sensor_msgs/PointCloud2; throws Error ("... shorter than its fields say" and the like)
+/// on bytes that do not hold one.
+PointCloud2 decode_pointcloud2(const std::string& bytes, RosEncoding encoding);
+/// Decodes a tf2_msgs/TFMessage.
+std::vector<TransformStamped> decode_tf_message(const std::string& bytes, RosEncoding encoding);
+
+/// The CDR (little endian) of a PointCloud2 / TFMessage: for writing bags and for tests.
+std::string encode_pointcloud2_cdr(const PointCloud2& msg);
+std::string encode_tf_message_cdr(const std::vector<TransformStamped>& tfs);
+
+/// The cloud of a PointCloud2: x y z as FLOAT32 or FLOAT64, `rgb`/`rgba` as a FLOAT32 holding the
+/// packed bytes or as UINT32, `label` of any numeric type, any field order, padding and
+/// point_step; organized clouds keep width x height. NaN or (0,0,0) points are kept as they are
+/// (every stage drops them). Throws Error on big-endian data, missing x/y/z, fields past
+/// point_step, or row_step * height not matching the data size.
+PcdCloud pointcloud2_to_cloud(const PointCloud2& msg);
+/// The PointCloud2 of a cloud: x y z FLOAT32, rgb FLOAT32 packed, label UINT32 when asked.
+PointCloud2 cloud_to_pointcloud2(const Cloud& cloud, bool with_rgb, bool with_label);
+
+}  // namespace unveil

@@ -1,0 +1,360 @@
+#include "unveil/io/mcap.hpp"
+
+#include <fcntl.h>
+#include <lz4frame.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zstd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstring>
+#include <map>
+
+#include "unveil/core/error.hpp"
+
+namespace unveil {
+namespace {
+
+constexpr char kMagic[] = "\x89MCAP0\r\n";
+constexpr std::uint64_t kMaxChunk = std::uint64_t{1} << 31;  // 2 GiB: larger stored sizes are lies
+enum : std::uint8_t { kFooter = 0x02, kSchema = 0x03, kChannel = 0x04, kMessage = 0x05, kChunk = 0x06,
+                      kMessageIndex = 0x07, kChunkIndex = 0x08, kDataEnd = 0x0F };
+
+/// Checked little-endian reads from [p, end); throws Error("... runs past ...") when short.
+struct Cursor {
+  const unsigned char* p;
+  const unsigned char* end;
+  std::size_t left() const { return static_cast<std::size_t>(end - p); }
+  void need(std::uint64_t n) const {
+    if (n > left()) throw Error("a field runs past the end of its record");
+  }
+  template <typename T>
+  T get() {
+    need(sizeof(T));
+    T v;
+    std::memcpy(&v, p, sizeof(T));
+    p += sizeof(T);
+    return v;
+  }
+  std::string string() {
+    const auto n = get<std::uint32_t>();
+    need(n);
+    std::string s(reinterpret_cast<const char*>(p), n);
+    p += n;
+    return s;
+  }
+  Cursor sub(std::uint64_t n) {  // the next n bytes as their own cursor
+    need(n);
+    Cursor c{p, p + n};
+    p += n;
+    return c;
+  }
+};
+
+struct Record {
+  std::uint8_t op = 0;
+  Cursor body{nullptr, nullptr};
+};
+
+/// The record at `c`; throws Error when its stored length runs past the end.
+Record next_record(Cursor& c) {
+  if (c.left() < 9) throw Error("a record header is cut short");
+  Record r;
+  r.op = c.get<std::uint8_t>();
+  const auto len = c.get<std::uint64_t>();
+  if (len > c.left()) throw Error("a record of " + std::to_string(len) + " bytes runs past the end");
+  r.body = c.sub(len);
+  return r;
+}
+
+std::atomic<std::uint64_t> g_next_id{1};
+
+struct ChunkCache {
+  std::uint64_t owner = 0;
+  std::size_t chunk = 0;
+  std::string data;
+};
+thread_local ChunkCache t_cache;
+
+}  // namespace
+
+McapReader::McapReader(const std::string& path) : path_(path), id_(g_next_id.fetch_add(1)) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  if (fd < 0) throw Error(path + ": cannot open: " + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw Error(path + ": not a regular file");
+  }
+  size_ = static_cast<std::size_t>(st.st_size);
+  if (size_ >= 8) {
+    void* m = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
+    if (m == MAP_FAILED) {
+      ::close(fd);
+      throw Error(path + ": cannot map: " + std::strerror(errno));
+    }
+    data_ = static_cast<const unsigned char*>(m);
+  }
+  ::close(fd);
+  if (size_ < 8 || std::memcmp(data_, kMagic, 8) != 0) {
+    if (data_) ::munmap(const_cast<unsigned char*>(data_), size_);
+    throw Error(path + ": not an MCAP file (no MCAP magic at its start)");
+  }
+  try {
+    if (!read_summary()) scan();
+  } catch (...) {
+    ::munmap(const_cast<unsigned char*>(data_), size_);
+    throw;
+  }
+  std::stable_sort(messages_.begin(), messages_.end(),
+                   [](const McapMessageRef& a, const McapMessageRef& b) { return a.log_time < b.log_time; });
+}
+
+McapReader::~McapReader() {
+  if (data_) ::munmap(const_cast<unsigned char*>(data_), size_);
+}
+
+const McapChannel* McapReader::channel(std::uint16_t id) const {
+  for (const auto& c : channels_)
+    if (c.id == id) return &c;
+  return nullptr;
+}
+
+namespace {
+
+using SchemaMap = std::map<std::uint16_t, std::pair<std::string, std::string>>;
+
+void parse_schema(Cursor c, SchemaMap& schemas) {
+  const auto id = c.get<std::uint16_t>();
+  std::string name = c.string();
+  std::string encoding = c.string();
+  schemas[id] = {std::move(name), std::move(encoding)};
+}
+
+McapChannel parse_channel(Cursor c, const SchemaMap& schemas) {
+  McapChannel ch;
+  ch.id = c.get<std::uint16_t>();
+  const auto schema_id = c.get<std::uint16_t>();
+  ch.topic = c.string();
+  ch.message_encoding = c.string();
+  const auto it = schemas.find(schema_id);
+  if (it != schemas.end()) std::tie(ch.schema_name, ch.schema_encoding) = it->second;
+  return ch;
+}
+
+void add_channel(std::vector<McapChannel>& channels, McapChannel ch) {
+  for (const auto& c : channels)
+    if (c.id == ch.id) return;
+  channels.push_back(std::move(ch));
+}
+
+McapReader::Chunk parse_chunk(Cursor c, const unsigned char* base) {
+  McapReader::Chunk k;
+  c.get<std::uint64_t>();  // message_start_time
+  c.get<std::uint64_t>();  // message_end_time
+  k.uncompressed_size = c.get<std::uint64_t>();
+  c.get<std::uint32_t>();  // uncompressed_crc
+  k.compression = c.string();
+  const auto len = c.get<std::uint64_t>();
+  c.need(len);
+  k.records_offset = static_cast<std::uint64_t>(c.p - base);
+  k.records_length = len;
+  return k;
+}
+
+}  // namespace
+
+bool McapReader::read_summary() {
+  constexpr std::size_t kFooterRecord = 1 + 8 + 20;
+  if (size_ < 8 + kFooterRecord + 8 || std::memcmp(data_ + size_ - 8, kMagic, 8) != 0) return false;
+  try {
+    Cursor f{data_ + size_ - 8 - kFooterRecord, data_ + size_ - 8};
+    const Record footer = next_record(f);
+    if (footer.op != kFooter) return false;
+    Cursor fb = footer.body;
+    const auto summary_start = fb.get<std::uint64_t>();
+    const std::size_t footer_pos = size_ - 8 - kFooterRecord;
+    if (summary_start == 0 || summary_start < 8 || summary_start > footer_pos) return false;
+    SchemaMap schemas;
+    std::vector<McapChannel> channels;
+    std::vector<Cursor> chunk_indexes;
+    for (Cursor c{data_ + summary_start, data_ + footer_pos}; c.left() > 0;) {
+      const Record r = next_record(c);
+      if (r.op == kSchema) parse_schema(r.body, schemas);
+      else if (r.op == kChannel) add_channel(channels, parse_channel(r.body, schemas));
+      else if (r.op == kChunkIndex) chunk_indexes.push_back(r.body);
+    }
+    if (chunk_indexes.empty()) return false;  // messages outside chunks are found by the scan only
+    std::vector<Chunk> chunks;
+    std::vector<McapMessageRef> messages;
+    for (Cursor ci : chunk_indexes) {
+      ci.get<std::uint64_t>();
+      ci.get<std::uint64_t>();
+      const auto start = ci.get<std::uint64_t>();
+      const auto length = ci.get<std::uint64_t>();
+      if (start < 8 || start > size_ || length > size_ - start) return false;
+      Cursor at{data_ + start, data_ + start + length};
+      const Record chunk = next_record(at);
+      if (chunk.op != kChunk) return false;
+      chunks.push_back(parse_chunk(chunk.body, data_));
+      Cursor offsets = ci.sub(ci.get<std::uint32_t>());
+      if (offsets.left() == 0) return false;  // no message index: scan
+      while (offsets.left() > 0) {
+        const auto channel = offsets.get<std::uint16_t>();
+        const auto mi_offset = offsets.get<std::uint64_t>();
+        if (mi_offset < 8 || mi_offset > size_) return false;
+        Cursor m{data_ + mi_offset, data_ + size_};
+        const Record mi = next_record(m);
+        if (mi.op != kMessageIndex) return false;
+        Cursor mb = mi.body;
+        if (mb.get<std::uint16_t>() != channel) return false;
+        for (Cursor entries = mb.sub(mb.get<std::uint32_t>()); entries.left() > 0;) {
+          McapMessageRef ref;
+          ref.channel = channel;
+          ref.log_time = entries.get<std::uint64_t>();
+          ref.offset = entries.get<std::uint64_t>();
+          ref.chunk = chunks.size() - 1;
+          messages.push_back(ref);
+        }
+      }
+    }
+    channels_ = std::move(channels);
+    chunks_ = std::move(chunks);
+    messages_ = std::move(messages);
+    used_summary_ = true;
+    return true;
+  } catch (const Error&) {
+    return false;  // a broken summary: the scan reads what the data section holds
+  }
+}
+
+namespace {
+
+/// The Schema, Channel and Message records of [c.p, c.end) (the records of one chunk, or the data
+/// section). Stops at DataEnd or Footer (returns true) or at a broken record (throws).
+struct RecordSink {
+  SchemaMap& schemas;
+  std::vector<McapChannel>& channels;
+  std::vector<McapMessageRef>& messages;
+  std::size_t chunk;
+  const unsigned char* base;
+};
+
+void take_message(const Record& r, const unsigned char* record_start, RecordSink& s) {
+  Cursor b = r.body;
+  McapMessageRef ref;
+  ref.channel = b.get<std::uint16_t>();
+  b.get<std::uint32_t>();  // sequence
+  ref.log_time = b.get<std::uint64_t>();
+  b.get<std::uint64_t>();  // publish_time
+  ref.chunk = s.chunk;
+  ref.offset = static_cast<std::uint64_t>(record_start - s.base);
+  s.messages.push_back(ref);
+}
+
+}  // namespace
+
+void McapReader::scan() {
+  SchemaMap schemas;
+  Cursor c{data_ + 8, data_ + size_};
+  RecordSink top{schemas, channels_, messages_, static_cast<std::size_t>(-1), data_};
+  while (true) {
+    const std::size_t at = static_cast<std::size_t>(c.p - data_);
+    if (c.left() == 0) {
+      truncation_ = path_ + ": ends at byte " + std::to_string(size_) + " without the end of its data section (cut short?)";
+      return;
+    }
+    Record r;
+    try {
+      r = next_record(c);
+    } catch (const Error& e) {
+      truncation_ = path_ + ": cut short at byte " + std::to_string(at) + " of " + std::to_string(size_) + ": " + e.what();
+      return;
+    }
+    try {
+      if (r.op == kDataEnd || r.op == kFooter) {
+        if (std::memcmp(data_ + size_ - 8, kMagic, 8) != 0)
+          truncation_ = path_ + ": cut short after its data section (byte " + std::to_string(size_) + ", no footer)";
+        return;
+      }
+      if (r.op == kSchema) parse_schema(r.body, schemas);
+      else if (r.op == kChannel) add_channel(channels_, parse_channel(r.body, schemas));
+      else if (r.op == kMessage) take_message(r, data_ + at, top);
+      if (r.op != kChunk) continue;
+      chunks_.push_back(parse_chunk(r.body, data_));
+      const std::string records = decompress(chunks_.back());
+      const auto* base = reinterpret_cast<const unsigned char*>(records.data());
+      RecordSink inner{schemas, channels_, messages_, chunks_.size() - 1, base};
+      for (Cursor k{base, base + records.size()}; k.left() > 0;) {
+        const unsigned char* start = k.p;
+        const Record ir = next_record(k);
+        if (ir.op == kSchema) parse_schema(ir.body, schemas);
+        else if (ir.op == kChannel) add_channel(channels_, parse_channel(ir.body, schemas));
+        else if (ir.op == kMessage) take_message(ir, start, inner);
+      }
+    } catch (const Error& e) {
+      if (truncation_.empty()) truncation_ = path_ + ": record at byte " + std::to_string(at) + ": " + e.what();
+    }
+  }
+}
+
+std::string McapReader::decompress(const Chunk& c) const {
+  const char* src = reinterpret_cast<const char*>(data_ + c.records_offset);
+  const std::size_t n = static_cast<std::size_t>(c.records_length);
+  if (c.compression.empty()) return std::string(src, n);
+  if (c.uncompressed_size > kMaxChunk)
+    throw Error("chunk claims " + std::to_string(c.uncompressed_size) + " uncompressed bytes (more than 2 GiB)");
+  std::string out(static_cast<std::size_t>(c.uncompressed_size), '\0');
+  if (c.compression == "zstd") {
+    const unsigned long long content = ZSTD_getFrameContentSize(src, n);
+    if (content != ZSTD_CONTENTSIZE_UNKNOWN && content != c.uncompressed_size)
+      throw Error("zstd chunk: the stored uncompressed size does not match the frame's");
+    const std::size_t got = ZSTD_decompress(out.data(), out.size(), src, n);
+    if (ZSTD_isError(got)) throw Error(std::string("zstd chunk: ") + ZSTD_getErrorName(got));
+    if (got != out.size()) throw Error("zstd chunk: decompressed to a size other than the stored one");
+    return out;
+  }
+  if (c.compression == "lz4") {
+    LZ4F_dctx* ctx = nullptr;
+    if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) throw Error("lz4: cannot create a context");
+    std::size_t in_pos = 0, out_pos = 0, ret = 1;
+    while (ret != 0 && in_pos < n) {
+      std::size_t in_len = n - in_pos, out_len = out.size() - out_pos;
+      ret = LZ4F_decompress(ctx, out.data() + out_pos, &out_len, src + in_pos, &in_len, nullptr);
+      if (LZ4F_isError(ret)) break;
+      in_pos += in_len;
+      out_pos += out_len;
+      if (in_len == 0 && out_len == 0) break;  // no progress: the output is full
+    }
+    LZ4F_freeDecompressionContext(ctx);
+    if (LZ4F_isError(ret)) throw Error(std::string("lz4 chunk: ") + LZ4F_getErrorName(ret));
+    if (ret != 0 || out_pos != out.size()) throw Error("lz4 chunk: decompressed to a size other than the stored one");
+    return out;
+  }
+  throw Error("chunk compression '" + quote_for_message(c.compression) + "' is not supported (zstd, lz4 or none)");
+}
+
+std::string McapReader::message_data(const McapMessageRef& ref) const {
+  const unsigned char* base = data_;
+  std::size_t size = size_;
+  if (ref.chunk != static_cast<std::size_t>(-1)) {
+    if (ref.chunk >= chunks_.size()) throw Error(path_ + ": a message names a chunk that does not exist");
+    if (t_cache.owner != id_ || t_cache.chunk != ref.chunk) {
+      t_cache.owner = 0;
+      t_cache.data = decompress(chunks_[ref.chunk]);
+      t_cache.owner = id_;
+      t_cache.chunk = ref.chunk;
+    }
+    base = reinterpret_cast<const unsigned char*>(t_cache.data.data());
+    size = t_cache.data.size();
+  }
+  if (ref.offset > size) throw Error(path_ + ": a message index points past its chunk");
+  Cursor c{base + ref.offset, base + size};
+  const Record r = next_record(c);
+  if (r.op != kMessage || r.body.left() < 22) throw Error(path_ + ": a message index points at no message");
+  return std::string(reinterpret_cast<const char*>(r.body.p + 22), r.body.left() - 22);
+}
+
+}  // namespace unveil
