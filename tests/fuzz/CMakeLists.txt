@@ -45,9 +45,17 @@ target_compile_options(unveil_parsers PRIVATE ${UNVEIL_FUZZ_SANITIZERS} -fsaniti
 # Only PCL's io and common libraries (PCL's own targets would pull all of VTK onto the link line).
 target_link_libraries(unveil_parsers PUBLIC Eigen3::Eigen ${PCL_IO_LIBRARY} ${PCL_COMMON_LIBRARY} yaml-cpp)
 
-foreach(target fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers)
+# The ROS 2 recording readers (MCAP, CDR, PointCloud2) and their decompressors.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+add_library(unveil_ros_readers STATIC ${UNVEIL_ROOT}/lib/src/io/mcap.cpp ${UNVEIL_ROOT}/lib/src/io/ros_msgs.cpp)
+target_compile_options(unveil_ros_readers PRIVATE ${UNVEIL_FUZZ_SANITIZERS} -fsanitize=fuzzer-no-link)
+target_link_libraries(unveil_ros_readers PUBLIC unveil_parsers PkgConfig::ZSTD PkgConfig::LZ4)
+
+foreach(target fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers fuzz_mcap)
   add_executable(${target} ${target}.cpp)
   target_compile_options(${target} PRIVATE ${UNVEIL_FUZZ_SANITIZERS} -fsanitize=fuzzer)
   target_link_options(${target} PRIVATE ${UNVEIL_FUZZ_SANITIZERS} -fsanitize=fuzzer)
-  target_link_libraries(${target} PRIVATE unveil_parsers)
+  target_link_libraries(${target} PRIVATE unveil_parsers unveil_ros_readers)
 endforeach()

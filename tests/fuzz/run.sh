@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets in build-fuzz/ (clang, ASan + UBSan) and runs each for SECONDS.
 #   tests/fuzz/run.sh [SECONDS] [TARGET...]      default: 60 s each, every target
-#   targets: fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers
+#   targets: fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers fuzz_mcap
 # Each target starts from its seed corpus tests/fuzz/corpus/<target>/ (never written to) and keeps
 # what it finds in build-fuzz/corpus/<target>/ for the next run. A crash, sanitizer report, leak or
 # timeout leaves its input in build-fuzz/artifacts/<target>/ and makes the script exit 1.
@@ -14,7 +14,7 @@ cd "$(dirname "$0")/../.."
 
 SECONDS_EACH=${1:-60}
 shift || true
-ALL_TARGETS=(fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers)
+ALL_TARGETS=(fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers fuzz_mcap)
 TARGETS=("$@")
 [[ ${#TARGETS[@]} -eq 0 ]] && TARGETS=("${ALL_TARGETS[@]}")
 BUILD_DIR=${UNVEIL_FUZZ_BUILD_DIR:-build-fuzz}

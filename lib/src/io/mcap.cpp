@@ -98,22 +98,31 @@ McapReader::McapReader(const std::string& path) : path_(path), id_(g_next_id.fet
     data_ = static_cast<const unsigned char*>(m);
   }
   ::close(fd);
-  if (size_ < 8 || std::memcmp(data_, kMagic, 8) != 0) {
-    if (data_) ::munmap(const_cast<unsigned char*>(data_), size_);
-    throw Error(path + ": not an MCAP file (no MCAP magic at its start)");
-  }
+  mapped_ = data_ != nullptr;
   try {
-    if (!read_summary()) scan();
+    index();
   } catch (...) {
-    ::munmap(const_cast<unsigned char*>(data_), size_);
+    if (mapped_) ::munmap(const_cast<unsigned char*>(data_), size_);
     throw;
   }
+}
+
+McapReader::McapReader(std::string bytes, const std::string& name)
+    : path_(name), owned_(std::move(bytes)), id_(g_next_id.fetch_add(1)) {
+  data_ = reinterpret_cast<const unsigned char*>(owned_.data());
+  size_ = owned_.size();
+  index();
+}
+
+void McapReader::index() {
+  if (size_ < 8 || std::memcmp(data_, kMagic, 8) != 0) throw Error(path_ + ": not an MCAP file (no MCAP magic at its start)");
+  if (!read_summary()) scan();
   std::stable_sort(messages_.begin(), messages_.end(),
                    [](const McapMessageRef& a, const McapMessageRef& b) { return a.log_time < b.log_time; });
 }
 
 McapReader::~McapReader() {
-  if (data_) ::munmap(const_cast<unsigned char*>(data_), size_);
+  if (mapped_) ::munmap(const_cast<unsigned char*>(data_), size_);
 }
 
 const McapChannel* McapReader::channel(std::uint16_t id) const {

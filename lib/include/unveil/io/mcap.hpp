@@ -31,6 +31,8 @@ class McapReader {
   /// Opens and indexes `path`; throws Error with a one-line message when it is not an MCAP file or
   /// its first record is already broken.
   explicit McapReader(const std::string& path);
+  /// Reads MCAP bytes held in memory; `name` stands for the file in messages.
+  McapReader(std::string bytes, const std::string& name);
   ~McapReader();
   McapReader(const McapReader&) = delete;
   McapReader& operator=(const McapReader&) = delete;
@@ -52,11 +54,14 @@ class McapReader {
   };
 
  private:
+  void index();
   bool read_summary();
   void scan();
   std::string decompress(const Chunk& c) const;
 
   std::string path_;
+  std::string owned_;  ///< the bytes when read from memory (data_ points into them), else empty
+  bool mapped_ = false;
   const unsigned char* data_ = nullptr;
   std::size_t size_ = 0;
   std::vector<McapChannel> channels_;

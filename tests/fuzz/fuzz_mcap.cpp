@@ -1,0 +1,50 @@
+// libFuzzer target: an MCAP file as `unveil replay/info/extract` read it. The reader indexes it
+// (summary or scan), every message is fetched, and each is decoded as a PointCloud2 (and its cloud
+// built) and as a TFMessage. Any outcome but a value or unveil::Error is a finding; so is a
+// non-Error exception, and a cloud whose size disagrees with its width and height.
+#include <cstdio>
+#include <cstdlib>
+
+#include "unveil/core/error.hpp"
+#include "unveil/io/mcap.hpp"
+#include "unveil/io/ros_msgs.hpp"
+
+namespace {
+
+void fail(const char* what) {
+  std::fprintf(stderr, "fuzz_mcap: %s\n", what);
+  std::abort();
+}
+
+void decode_all(const std::string& bytes) {
+  try {
+    const unveil::PointCloud2 m = unveil::decode_pointcloud2(bytes, unveil::RosEncoding::cdr);
+    const unveil::PcdCloud pc = unveil::pointcloud2_to_cloud(m);
+    if (pc.cloud.size() != static_cast<std::size_t>(m.width) * m.height) fail("cloud size != width * height");
+  } catch (const unveil::Error&) {
+  }
+  try {
+    unveil::decode_tf_message(bytes, unveil::RosEncoding::cdr);
+  } catch (const unveil::Error&) {
+  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  try {
+    const unveil::McapReader r(std::string(reinterpret_cast<const char*>(data), size), "fuzz.mcap");
+    for (const auto& ref : r.messages()) {
+      try {
+        decode_all(r.message_data(ref));
+      } catch (const unveil::Error&) {
+      }
+    }
+  } catch (const unveil::Error&) {
+  } catch (const std::exception& e) {
+    fail(e.what());
+  }
+  // The CDR decoders on the raw bytes as well: a message as a bag would hold it.
+  decode_all(std::string(reinterpret_cast<const char*>(data), size));
+  return 0;
+}
