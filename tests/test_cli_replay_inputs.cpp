@@ -290,3 +290,24 @@ TEST_CASE("replay FILE.mcap: missing topic, broken tf chain and a cut-short file
   CHECK(r.err.find('\n') == r.err.size() - 1);
   CHECK(test::json_lines(r.out).size() >= 1);
 }
+
+TEST_CASE("replay and info on a rosbag2 directory read the .mcap its metadata.yaml names", "[replay][inputs][mcap]") {
+  const std::string dir = test::temp_dir() + "/bag";
+  fs::create_directories(dir);
+  fs::copy_file(test::source_path("data/recordings/vine.mcap"), dir + "/bag_0.mcap");
+  test::write_text(dir + "/metadata.yaml", "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n"
+                                           "  relative_file_paths:\n    - bag_0.mcap\n");
+  const std::string args = std::string(" --topic ") + kMcapTopic + " --every 1 --roi 0,0,0.5";
+  const auto a = test::run_unveil("replay '" + dir + "'" + args);
+  const auto b = test::run_unveil("replay '" + dir + "/bag_0.mcap'" + args);
+  REQUIRE(a.exit_code == 0);
+  REQUIRE(b.exit_code == 0);
+  const auto la = test::json_lines(a.out), lb = test::json_lines(b.out);
+  REQUIRE(la.size() == 3);
+  REQUIRE(lb.size() == 3);
+  for (std::size_t k = 0; k < 3; ++k) check_frame(la[k], lb[k]);
+  test::write_text(dir + "/metadata.yaml", "rosbag2_bagfile_information:\n  storage_identifier: sqlite3\n");
+  const auto sq = test::run_unveil("info '" + dir + "'");
+  CHECK(sq.exit_code == 1);
+  CHECK(sq.err.find("sqlite3") != std::string::npos);
+}

@@ -180,11 +180,11 @@ int run(const Options& o) {
 }
 
 const Registrar reg("replay",
-                    "Offline processing of a recording (unveil vine --out, or a directory of PCD files): per frame the "
-                    "pipeline, v_c1, v_c2 and u_c as one JSON line (frame order); --jobs, --shard I/K",
+                    "Offline processing of a recording (unveil vine --out, a directory of PCD files, FILE.mcap or a "
+                    "rosbag2 directory): per frame the pipeline, v_c1, v_c2 and u_c as one JSON line (frame order); --jobs, --shard I/K",
                     [](CLI::App& sub) -> std::function<int()> {
                       auto o = std::make_shared<Options>();
-                      sub.add_option("dir", o->dir, "the recording: unveil vine --out DIR, or a directory of PCD files")->required();
+                      sub.add_option("dir", o->dir, "the recording: unveil vine --out DIR, a directory of PCD files, FILE.mcap or a rosbag2 directory")->required();
                       sub.add_option("--jobs", o->jobs, "frames processed in parallel (default 1)");
                       sub.add_option("--shard", o->shard,
                                      "I/K: process only the I-th (1..K) of K contiguous blocks of frames; the K outputs "

@@ -224,6 +224,8 @@ std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const R
 
 int run_replay_input(const std::string& input, const ReplayInputOptions& o, const std::string& jobs_text,
                      const std::string& shard, int threads) {
+  std::error_code ec;
+  if (!fs::exists(input, ec)) throw Error(input + ": no such file or directory");
   const int jobs = static_cast<int>(parse_integer(jobs_text, "--jobs", 1, 1e9));
   if (threads < 0) throw Error("--threads = " + std::to_string(threads) + ": must be >= 0 (0: all)");
   FrameJob job = frame_job(o, jobs > 1 ? 1 : threads);
