@@ -58,8 +58,8 @@ if [[ ! -f $BUILD_DIR/CMakeCache.txt ]]; then
 fi
 nice -n 10 cmake --build "$BUILD_DIR" -j "$JOBS" -- --no-print-directory >/dev/null
 
-declare -A MAX_LEN=([fuzz_pcd]=24576 [fuzz_control_yaml]=4096 [fuzz_scene_yaml]=8192 [fuzz_cli_numbers]=256)
-declare -A DICT=([fuzz_pcd]=tests/fuzz/pcd.dict [fuzz_control_yaml]=tests/fuzz/yaml.dict [fuzz_scene_yaml]=tests/fuzz/yaml.dict [fuzz_cli_numbers]=)
+declare -A MAX_LEN=([fuzz_pcd]=24576 [fuzz_control_yaml]=4096 [fuzz_scene_yaml]=8192 [fuzz_cli_numbers]=256 [fuzz_mcap]=8192)
+declare -A DICT=([fuzz_pcd]=tests/fuzz/pcd.dict [fuzz_control_yaml]=tests/fuzz/yaml.dict [fuzz_scene_yaml]=tests/fuzz/yaml.dict [fuzz_cli_numbers]= [fuzz_mcap]=)
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-halt_on_error=1:detect_leaks=1:allocator_may_return_null=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
