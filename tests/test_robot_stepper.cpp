@@ -17,6 +17,7 @@ using unveil::Twist;
 using unveil::Ur5e;
 
 namespace {
+using unveil::kPi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 JointVector jv(double a, double b, double c, double d, double e, double f) {

@@ -11,6 +11,7 @@ using unveil::JointVector;
 using unveil::Ur5e;
 
 namespace {
+using unveil::kPi;
 
 JointVector jv(double a, double b, double c, double d, double e, double f) {
   return (JointVector() << a, b, c, d, e, f).finished();
