@@ -52,96 +52,102 @@ struct Outcome {
   std::string line;  ///< JSON line, or the error message
 };
 
-int run(const Options& o) {
-  if (!is_vine_recording(o.dir)) return run_replay_input(o.dir, o.input, o.jobs, o.shard, o.threads);
-  if (o.input_options_given) throw Error(o.dir + ": a recording of unveil vine --out takes its ROI and parameters from summary.json");
-  const int jobs = static_cast<int>(parse_count(o.jobs, "--jobs", 1));
-  if (o.threads < 0) throw Error("--threads = " + std::to_string(o.threads) + ": must be >= 0 (0: all)");
-  long shard_i = 1, shard_k = 1;
-  if (!o.shard.empty()) {
-    const auto slash = o.shard.find('/');
-    if (slash == std::string::npos) throw Error("--shard '" + o.shard + "': must be I/K, e.g. 2/8");
-    shard_i = parse_count(o.shard.substr(0, slash), "--shard I", 1);
-    shard_k = parse_count(o.shard.substr(slash + 1), "--shard K", 1);
-    if (shard_i > shard_k) throw Error("--shard '" + o.shard + "': I must be between 1 and K");
-  }
-  const sim::Recording rec = sim::read_recording(o.dir);
-  if (!rec.complete || rec.torn_lines > 0)
-    std::cerr << "unveil replay: " << o.dir << ": the run did not finish (" << rec.frames.size()
-              << " frames recorded" << (rec.torn_lines > 0 ? ", a cut-short last line dropped" : "")
-              << "); processing what is there" << std::endl;
-  if (rec.setup.controller != "paper")
-    std::cerr << "unveil replay: " << o.dir << ": recorded with the " << rec.setup.controller
-              << " controller; replay evaluates the paper's law, eq. (1)-(11), on its frames" << std::endl;
+/// --shard I/K as (I, K); (1, 1) when not given.
+std::pair<long, long> parse_shard(const std::string& shard) {
+  if (shard.empty()) return {1, 1};
+  const auto slash = shard.find('/');
+  if (slash == std::string::npos) throw Error("--shard '" + shard + "': must be I/K, e.g. 2/8");
+  const long i = parse_count(shard.substr(0, slash), "--shard I", 1);
+  const long k = parse_count(shard.substr(slash + 1), "--shard K", 1);
+  if (i > k) throw Error("--shard '" + shard + "': I must be between 1 and K");
+  return {i, k};
+}
+
+/// The recorded frames of shard I of K: the contiguous block [N (I-1) / K, N I / K).
+std::vector<const sim::FrameRow*> shard_frames(const sim::Recording& rec, long shard_i, long shard_k) {
   std::vector<const sim::FrameRow*> frames;
   for (const auto& f : rec.frames)
     if (!f.file.empty()) frames.push_back(&f);
-  // Shard I of K: the contiguous block [N (I-1) / K, N I / K) of the recorded frames.
   const std::size_t n_all = frames.size();
   const std::size_t first = n_all * static_cast<std::size_t>(shard_i - 1) / static_cast<std::size_t>(shard_k);
   const std::size_t last = n_all * static_cast<std::size_t>(shard_i) / static_cast<std::size_t>(shard_k);
-  frames = std::vector<const sim::FrameRow*>(frames.begin() + static_cast<long>(first), frames.begin() + static_cast<long>(last));
+  return std::vector<const sim::FrameRow*>(frames.begin() + static_cast<long>(first), frames.begin() + static_cast<long>(last));
+}
 
-  sim::VinePipelineParams pp;
-  pp.every = 1;  // the recorded frames are already undersampled
-  pp.ooi_range_m = rec.setup.ooi_range_m;
-  pp.control = rec.setup.control;
-  pp.threads = jobs > 1 ? 1 : o.threads;
+/// Notes on stderr for a run that did not finish, or that ran another controller.
+void note_recording(const std::string& dir, const sim::Recording& rec) {
+  if (!rec.complete || rec.torn_lines > 0)
+    std::cerr << "unveil replay: " << dir << ": the run did not finish (" << rec.frames.size()
+              << " frames recorded" << (rec.torn_lines > 0 ? ", a cut-short last line dropped" : "")
+              << "); processing what is there" << std::endl;
+  if (rec.setup.controller != "paper")
+    std::cerr << "unveil replay: " << dir << ": recorded with the " << rec.setup.controller
+              << " controller; replay evaluates the paper's law, eq. (1)-(11), on its frames" << std::endl;
+}
 
-  const auto process = [&](const sim::FrameRow& f) -> Outcome {
-    Outcome out;
-    const std::string path = (fs::path(o.dir) / f.file).string();
-    try {
-      if (!fs::exists(path)) throw Error(path + ": missing");
-      const PcdCloud pc = read_pcd(path);
-      const sim::PipelineResult pr = sim::run_vine_pipeline(pc.cloud, pp);
-      // The pose at the capture time: joints.csv, else the pose logged with the frame.
-      const std::optional<Eigen::Isometry3d> T = sim::pose_at(rec.joints, f.t_capture);
-      const Eigen::Isometry3d T_world_cam = T ? *T : sim::pose_of(f.p_world_cam, f.q_world_cam);
-      const Eigen::Vector3d p_cam_roi = T_world_cam.inverse() * rec.setup.roi_center_world;
-      const Twist v_c1 = roi_velocity(p_cam_roi, rec.setup.control);  // eq. (3)
-      nlohmann::json j;
-      j["frame"] = f.index;
-      j["file"] = f.file;
-      j["t"] = f.t_capture;
-      j["v_c1"] = vec_json(v_c1);
-      j["v_c2"] = vec_json(pr.v2.v_c2);
-      j["u_c"] = vec_json(v_c1 + pr.v2.v_c2);  // eq. (1)
-      j["n"] = pr.v2.n;
-      j["m"] = pr.v2.m;
-      j["pairs"] = pr.v2.pairs;
-      j["r_hat_clamped"] = pr.v2.r_hat_clamped;
-      j["lever_clamped"] = pr.v2.lever_clamped;
-      j["ms"] = pr.ms;
-      j["pose_from"] = T ? "joints.csv" : "frames.csv";
-      if (o.clamps) {
-        const sim::ClampShare c = sim::clamp_share(pr.ooi, pr.obstacles, rec.setup.control);
-        j["clamp_v_c2_norm"] = c.v_c2.norm();
-        j["clamp_r_hat_v_c2_norm"] = c.v_c2_r_hat.norm();
-        j["clamp_lever_v_c2_norm"] = c.v_c2_lever.norm();
-        j["clamp_either_v_c2_norm"] = c.v_c2_clamped.norm();
-        j["clamp_w_sum"] = c.w_sum;
-        j["clamp_w_sum_r_hat"] = c.w_sum_r_hat;
-        j["clamp_w_sum_lever"] = c.w_sum_lever;
-        j["clamp_w_sum_either"] = c.w_sum_clamped;
-        j["clamp_either_pairs"] = c.either_clamped;
-      }
-      out.ok = true;
-      out.line = j.dump();
-    } catch (const std::exception& e) {
-      out.line = e.what();
-    }
-    return out;
-  };
+/// The share of v_c2 the clamps carry (--clamps), added to the frame's JSON.
+void add_clamps(nlohmann::json& j, const sim::PipelineResult& pr, const ControlParams& control) {
+  const sim::ClampShare c = sim::clamp_share(pr.ooi, pr.obstacles, control);
+  j["clamp_v_c2_norm"] = c.v_c2.norm();
+  j["clamp_r_hat_v_c2_norm"] = c.v_c2_r_hat.norm();
+  j["clamp_lever_v_c2_norm"] = c.v_c2_lever.norm();
+  j["clamp_either_v_c2_norm"] = c.v_c2_clamped.norm();
+  j["clamp_w_sum"] = c.w_sum;
+  j["clamp_w_sum_r_hat"] = c.w_sum_r_hat;
+  j["clamp_w_sum_lever"] = c.w_sum_lever;
+  j["clamp_w_sum_either"] = c.w_sum_clamped;
+  j["clamp_either_pairs"] = c.either_clamped;
+}
 
-  std::vector<std::optional<Outcome>> results(frames.size());
+/// One recorded frame: the pipeline, the pose at its capture time, v_c1, v_c2, u_c as a JSON line.
+Outcome process_frame(const Options& o, const sim::Recording& rec, const sim::VinePipelineParams& pp,
+                      const sim::FrameRow& f) {
+  Outcome out;
+  const std::string path = (fs::path(o.dir) / f.file).string();
+  try {
+    if (!fs::exists(path)) throw Error(path + ": missing");
+    const PcdCloud pc = read_pcd(path);
+    const sim::PipelineResult pr = sim::run_vine_pipeline(pc.cloud, pp);
+    // The pose at the capture time: joints.csv, else the pose logged with the frame.
+    const std::optional<Eigen::Isometry3d> T = sim::pose_at(rec.joints, f.t_capture);
+    const Eigen::Isometry3d T_world_cam = T ? *T : sim::pose_of(f.p_world_cam, f.q_world_cam);
+    const Eigen::Vector3d p_cam_roi = T_world_cam.inverse() * rec.setup.roi_center_world;
+    const Twist v_c1 = roi_velocity(p_cam_roi, rec.setup.control);  // eq. (3)
+    nlohmann::json j;
+    j["frame"] = f.index;
+    j["file"] = f.file;
+    j["t"] = f.t_capture;
+    j["v_c1"] = vec_json(v_c1);
+    j["v_c2"] = vec_json(pr.v2.v_c2);
+    j["u_c"] = vec_json(v_c1 + pr.v2.v_c2);  // eq. (1)
+    j["n"] = pr.v2.n;
+    j["m"] = pr.v2.m;
+    j["pairs"] = pr.v2.pairs;
+    j["r_hat_clamped"] = pr.v2.r_hat_clamped;
+    j["lever_clamped"] = pr.v2.lever_clamped;
+    j["ms"] = pr.ms;
+    j["pose_from"] = T ? "joints.csv" : "frames.csv";
+    if (o.clamps) add_clamps(j, pr, rec.setup.control);
+    out.ok = true;
+    out.line = j.dump();
+  } catch (const std::exception& e) {
+    out.line = e.what();
+  }
+  return out;
+}
+
+/// process(k) for k in [0, count) on `jobs` threads, each outcome handed to emit(k, outcome) in
+/// order k = 0, 1, ... as soon as it and those before it are done.
+template <typename Process, typename Emit>
+void in_order(std::size_t count, int jobs, Process&& process, Emit&& emit) {
+  std::vector<std::optional<Outcome>> results(count);
   std::mutex mu;
   std::condition_variable cv;
   std::atomic<std::size_t> next{0};
   const auto worker = [&] {
     if (jobs > 1) omp_set_num_threads(1);  // one core per frame
-    for (std::size_t k; (k = next.fetch_add(1)) < frames.size();) {
-      Outcome r = process(*frames[k]);
+    for (std::size_t k; (k = next.fetch_add(1)) < count;) {
+      Outcome r = process(k);
       {
         std::lock_guard<std::mutex> lock(mu);
         results[k] = std::move(r);
@@ -150,28 +156,50 @@ int run(const Options& o) {
     }
   };
   std::vector<std::thread> pool;
-  const int n_threads = std::min<int>(jobs, static_cast<int>(std::max<std::size_t>(frames.size(), 1)));
-  if (n_threads > 1) {
+  const int n_threads = std::min<int>(jobs, static_cast<int>(std::max<std::size_t>(count, 1)));
+  if (n_threads > 1)
     for (int t = 0; t < n_threads; ++t) pool.emplace_back(worker);
-  }
-  int failed = 0;
-  for (std::size_t k = 0; k < frames.size(); ++k) {
-    Outcome r;
+  for (std::size_t k = 0; k < count; ++k) {
     if (n_threads > 1) {
       std::unique_lock<std::mutex> lock(mu);
       cv.wait(lock, [&] { return results[k].has_value(); });
-      r = std::move(*results[k]);
+      const Outcome r = std::move(*results[k]);
+      lock.unlock();
+      emit(k, r);
     } else {
-      r = process(*frames[k]);
-    }
-    if (r.ok) {
-      std::cout << r.line << '\n' << std::flush;
-    } else {
-      ++failed;
-      std::cerr << "unveil replay: " << frames[k]->file << ": " << r.line << " (skipped)" << std::endl;
+      emit(k, process(k));
     }
   }
   for (auto& t : pool) t.join();
+}
+
+int run(const Options& o) {
+  if (!is_vine_recording(o.dir)) return run_replay_input(o.dir, o.input, o.jobs, o.shard, o.threads);
+  if (o.input_options_given) throw Error(o.dir + ": a recording of unveil vine --out takes its ROI and parameters from summary.json");
+  const int jobs = static_cast<int>(parse_count(o.jobs, "--jobs", 1));
+  if (o.threads < 0) throw Error("--threads = " + std::to_string(o.threads) + ": must be >= 0 (0: all)");
+  const auto [shard_i, shard_k] = parse_shard(o.shard);
+  const sim::Recording rec = sim::read_recording(o.dir);
+  note_recording(o.dir, rec);
+  const std::vector<const sim::FrameRow*> frames = shard_frames(rec, shard_i, shard_k);
+
+  sim::VinePipelineParams pp;
+  pp.every = 1;  // the recorded frames are already undersampled
+  pp.ooi_range_m = rec.setup.ooi_range_m;
+  pp.control = rec.setup.control;
+  pp.threads = jobs > 1 ? 1 : o.threads;
+
+  int failed = 0;
+  in_order(
+      frames.size(), jobs, [&](std::size_t k) { return process_frame(o, rec, pp, *frames[k]); },
+      [&](std::size_t k, const Outcome& r) {
+        if (r.ok) {
+          std::cout << r.line << '\n' << std::flush;
+        } else {
+          ++failed;
+          std::cerr << "unveil replay: " << frames[k]->file << ": " << r.line << " (skipped)" << std::endl;
+        }
+      });
   if (failed > 0) {
     std::cerr << "unveil replay: " << failed << " of " << frames.size() << " frames failed" << std::endl;
     return 1;
