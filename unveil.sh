@@ -10,6 +10,7 @@ cd "$(dirname "$0")"
 
 PACKAGES=(build-essential cmake pkg-config libeigen3-dev libpcl-dev libopencv-dev libflann-dev
           libboost-dev libomp-dev catch2 libcli11-dev libyaml-cpp-dev nlohmann-json3-dev python3-matplotlib)
+PACKAGES+=(parallel)  # GNU parallel: the shard tests (tests/test_shards.cpp)
 BUILD_DIR=${UNVEIL_BUILD_DIR:-build}
 JOBS=$(nproc 2>/dev/null || echo 2)
 

@@ -22,6 +22,7 @@
 
 #include "common.hpp"
 #include "registry.hpp"
+#include "replay_lines.hpp"
 #include "unveil/control/roi.hpp"
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/core/error.hpp"
@@ -82,6 +83,7 @@ int run(const Options& o) {
   pp.ooi_range_m = rec.setup.ooi_range_m;
   pp.control = rec.setup.control;
   pp.threads = jobs > 1 ? 1 : o.threads;
+  const ReplayLineKeys line_keys(rec);
 
   const auto process = [&](const sim::FrameRow& f) -> Outcome {
     Outcome out;
@@ -109,6 +111,7 @@ int run(const Options& o) {
       j["lever_clamped"] = pr.v2.lever_clamped;
       j["ms"] = pr.ms;
       j["pose_from"] = T ? "joints.csv" : "frames.csv";
+      line_keys.put(j, f);
       if (o.clamps) {
         const sim::ClampShare c = sim::clamp_share(pr.ooi, pr.obstacles, rec.setup.control);
         j["clamp_v_c2_norm"] = c.v_c2.norm();

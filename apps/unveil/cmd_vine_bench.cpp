@@ -20,6 +20,7 @@
 #include "unveil/io/pcd.hpp"
 #include "unveil/sim/paper_sim.hpp"
 #include "unveil/sim/vine_bench.hpp"
+#include "vine_bench_summary.hpp"
 
 namespace fs = std::filesystem;
 
@@ -56,8 +57,6 @@ std::string fmt_ms(double seconds) {
   std::snprintf(buf, sizeof buf, "%g ms", seconds * 1000.0);
   return buf;
 }
-
-nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 /// --out: refused before the run when it is a file, a non-empty directory (without --force) or
 /// not writable (a probe file is created and removed).
@@ -125,36 +124,12 @@ int run(const Options& o) {
   const std::string controller = sim::to_string(params.controller);
 
   nlohmann::json j;
-  j["scenes"] = s.scenes;
+  put_vine_bench_summary(j, res, s, params.ceiling);
   j["scenes_total"] = n_scenes;
-  j["unreachable_starts"] = s.unreachable;  // scenes not run: no joint solution reaches their approach start
   j["first"] = first;
-  j["seeds"] = res.empty() ? nlohmann::json(nullptr) : nlohmann::json::array({res.front().seed, res.back().seed});
   j["controller"] = controller;
   j["latency_ms"] = params.latency_s ? nlohmann::json(*params.latency_s * 1000.0) : nlohmann::json("measured");
   j["duration_s"] = params.duration_s;
-  j["detected"] = s.detected;
-  j["detected_rate"] = sim::VineBenchSummary::rate(s.detected, s.scenes);
-  j["unveiled"] = s.unveiled;
-  j["unveiled_rate"] = sim::VineBenchSummary::rate(s.unveiled, s.scenes);
-  j["unveiled_rate_ci95"] = {s.unveiled_ci95.first, s.unveiled_ci95.second};
-  j["lost"] = s.lost;
-  j["lost_rate"] = sim::VineBenchSummary::rate(s.lost, s.scenes);
-  j["lost_rate_ci95"] = {s.lost_ci95.first, s.lost_ci95.second};
-  j["settled"] = s.settled;
-  j["settled_rate"] = sim::VineBenchSummary::rate(s.settled, s.scenes);
-  j["on_boundary_centred"] = s.on_boundary_centred;
-  j["on_boundary_centred_rate"] = sim::VineBenchSummary::rate(s.on_boundary_centred, s.scenes);
-  j["final_visible_mean"] = s.final_visible_mean;
-  j["final_visible_min"] = s.final_visible_min;
-  j["min_obstacle_clearance_m"] = finite_or_null(s.min_obstacle_clearance_m);
-  j["limits_ok"] = s.limits_ok;
-  if (params.ceiling) {
-    j["ceiling_reached"] = s.ceiling_reached;
-    j["ceiling_rate"] = sim::VineBenchSummary::rate(s.ceiling_reached, s.scenes);
-    j["ceiling_mean"] = s.ceiling_mean;
-    j["final_over_ceiling_mean"] = s.ceiling_positive ? nlohmann::json(s.final_over_ceiling_mean) : nlohmann::json(nullptr);
-  }
   j["jobs"] = jobs;
   j["shard"] = std::to_string(shard_i) + "/" + std::to_string(shard_k);
   j["wall_s"] = wall;

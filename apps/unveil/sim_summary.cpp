@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "csv_cells.hpp"
 #include "unveil/core/error.hpp"
 
 namespace unveil::app {
@@ -20,35 +21,6 @@ std::string exact(double v) {
   }
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
-}
-
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  std::istringstream is(line);
-  while (std::getline(is, cell, ',')) out.push_back(cell);
-  if (!line.empty() && line.back() == ',') out.emplace_back();
-  return out;
-}
-
-double parse_real(const std::string& text, const std::string& where, const char* column) {
-  if (text == "nan") return std::nan("");
-  char* end = nullptr;
-  const double v = text.empty() ? 0.0 : std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(v))
-    throw Error(where + ": " + column + " '" + text + "' is not a number");
-  return v;
-}
-
-std::uint64_t parse_whole(const std::string& text, const std::string& where, const char* column) {
-  if (text.empty() || text.size() > 19 || text.find_first_not_of("0123456789") != std::string::npos)
-    throw Error(where + ": " + column + " '" + text + "' is not a whole number");
-  return std::stoull(text);
-}
-
-bool parse_flag(const std::string& text, const std::string& where, const char* column) {
-  if (text != "0" && text != "1") throw Error(where + ": " + column + " '" + text + "' is not 0 or 1");
-  return text == "1";
 }
 
 }  // namespace
@@ -72,24 +44,24 @@ std::string sim_csv_row(const SceneResult& r, SimController c) {
 }
 
 SceneResult parse_sim_csv_row(const std::string& line, const std::string& where, std::string& controller) {
-  const std::vector<std::string> c = split(line);
+  const std::vector<std::string> c = split_csv_line(line);
   if (c.size() != 15) throw Error(where + ": " + std::to_string(c.size()) + " columns, scenes.csv rows have 15");
   SceneResult r;
-  r.index = parse_whole(c[0], where, "scene");
+  r.index = parse_whole_cell(c[0], where, "scene");
   controller = c[1];
-  r.initial_visible = parse_real(c[2], where, "initial_visible");
-  r.final_visible = parse_real(c[3], where, "final_visible");
-  r.success = parse_flag(c[4], where, "success");
-  r.settled = parse_flag(c[5], where, "settled");
-  r.duration = parse_real(c[6], where, "duration_s");
-  r.path_length = parse_real(c[7], where, "path_length_m");
-  r.final_distance_roi = parse_real(c[8], where, "final_distance_roi_m");
-  r.max_distance_roi = parse_real(c[9], where, "max_distance_roi_m");
-  r.stayed_in_roi = parse_flag(c[10], where, "stayed_in_roi");
-  r.end_time = parse_real(c[11], where, "end_time_s");
-  r.steps = parse_whole(c[12], where, "steps");
-  r.v_c2_evaluations = parse_whole(c[13], where, "v_c2_evaluations");
-  r.clamped_evaluations = parse_whole(c[14], where, "clamped_evaluations");
+  r.initial_visible = parse_real_cell(c[2], where, "initial_visible");
+  r.final_visible = parse_real_cell(c[3], where, "final_visible");
+  r.success = parse_flag_cell(c[4], where, "success");
+  r.settled = parse_flag_cell(c[5], where, "settled");
+  r.duration = parse_real_cell(c[6], where, "duration_s");
+  r.path_length = parse_real_cell(c[7], where, "path_length_m");
+  r.final_distance_roi = parse_real_cell(c[8], where, "final_distance_roi_m");
+  r.max_distance_roi = parse_real_cell(c[9], where, "max_distance_roi_m");
+  r.stayed_in_roi = parse_flag_cell(c[10], where, "stayed_in_roi");
+  r.end_time = parse_real_cell(c[11], where, "end_time_s");
+  r.steps = parse_whole_cell(c[12], where, "steps");
+  r.v_c2_evaluations = parse_whole_cell(c[13], where, "v_c2_evaluations");
+  r.clamped_evaluations = parse_whole_cell(c[14], where, "clamped_evaluations");
   return r;
 }
 
