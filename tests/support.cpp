@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <catch2/catch.hpp>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -71,6 +72,23 @@ RunResult run_shell(const std::string& command, const std::string& stdin_text) {
 
 RunResult run_unveil(const std::string& args, const std::string& stdin_text) {
   return run_shell("\"$UNVEIL\" " + args, stdin_text);
+}
+
+std::string json_lines_without(const std::string& text, const std::string& key) {
+  std::string s;
+  for (auto j : json_lines(text)) {
+    j.erase(key);
+    s += j.dump() + "\n";
+  }
+  return s;
+}
+
+int run_four_shards_under_parallel(const std::string& job) {
+  if (run_shell("parallel --will-cite --version").exit_code != 0)
+    FAIL("GNU parallel is not installed (Debian package 'parallel'; ./unveil.sh build installs it)");
+  std::string quoted;  // job inside single quotes, for parallel's command line
+  for (const char c : job) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return run_shell("parallel --will-cite --halt now,fail=1 -j 2 '" + quoted + "' ::: 1 2 3 4").exit_code;
 }
 
 unveil::Points random_points(std::mt19937& rng, std::size_t n, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {

@@ -28,6 +28,13 @@ void write_text(const std::string& path, const std::string& text);
 std::string read_file(const std::string& path);
 /// One JSON value per non-empty line of `text` (the tools' JSON-lines output).
 std::vector<nlohmann::json> json_lines(const std::string& text);
+/// The JSON lines of `text` again, one per line, without the key `key` (a timing, for comparisons).
+std::string json_lines_without(const std::string& text, const std::string& key);
+
+/// Runs `job` (shell text in which {} stands for the shard number) for shards 1..4 under GNU
+/// parallel, two at a time, stopping at the first failure: the shell's exit code. Fails the test
+/// naming the package when `parallel` is not installed (unveil.sh installs it).
+int run_four_shards_under_parallel(const std::string& job);
 
 /// Random points uniform in a box.
 unveil::Points random_points(std::mt19937& rng, std::size_t n, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi);

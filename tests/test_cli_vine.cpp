@@ -31,14 +31,7 @@ double rel_diff(const Twist& a, const Twist& b) {
 }
 
 // Replay output without the wall-time field, which differs between runs.
-std::string without_ms(const std::string& out) {
-  std::string s;
-  for (auto j : test::json_lines(out)) {
-    j.erase("ms");
-    s += j.dump() + "\n";
-  }
-  return s;
-}
+std::string without_ms(const std::string& out) { return test::json_lines_without(out, "ms"); }
 
 // Every replayed frame against the live loop's own log: v_c2 from frames.csv, v_c1 from twists.csv.
 void check_replay_matches(const std::string& dir, const std::string& replay_out) {

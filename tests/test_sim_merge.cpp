@@ -18,15 +18,11 @@ std::string sim_args(const std::string& seed = "--seed 5", const std::string& co
 }
 const std::string kRun = sim_args();
 
-/// Runs the 4 shards of kRun into DIR/s1..s4, under GNU parallel when it is installed, else as 4
-/// background processes; returns the shell's exit code (non-zero if any shard failed).
+/// Runs the 4 shards of kRun into DIR/s1..s4 under GNU parallel; returns the shell's exit code
+/// (non-zero if any shard failed).
 int run_shards(const std::string& dir) {
-  const std::string one = "\"$UNVEIL\" " + kRun + " --jobs 1 --shard {}/4 --out \"" + dir + "/s{}\" > /dev/null";
-  const std::string loop_one = "\"$UNVEIL\" " + kRun + " --jobs 1 --shard $i/4 --out \"" + dir + "/s$i\" > /dev/null";
-  const std::string cmd = "if command -v parallel > /dev/null 2>&1; then parallel --will-cite --halt now,fail=1 -j 2 '" +
-                          one + "' ::: 1 2 3 4; else pids=; for i in 1 2 3 4; do " + loop_one +
-                          " & pids=\"$pids $!\"; done; rc=0; for p in $pids; do wait $p || rc=1; done; exit $rc; fi";
-  return test::run_shell(cmd).exit_code;
+  return test::run_four_shards_under_parallel("\"$UNVEIL\" " + kRun + " --jobs 1 --shard {}/4 --out \"" + dir +
+                                              "/s{}\" > /dev/null");
 }
 
 nlohmann::json without_timing(nlohmann::json j) {
@@ -52,6 +48,11 @@ TEST_CASE("merge: four sim shards merge into the whole run's summary", "[sim][cl
   CHECK(m["scenes"] == 37);
   CHECK(m["shard"] == "1/1");
   CHECK(m["jobs"] == 1);
+  // The shards' rows, concatenated in shard order, are the whole run's scenes.csv (shard 1 writes
+  // the header).
+  std::string rows;
+  for (const char* s : {"/s1", "/s2", "/s3", "/s4"}) rows += test::read_file(d + s + "/scenes.csv");
+  CHECK(rows == test::read_file(d + "/whole/scenes.csv"));
   // Not a trivially equal pair: the shards alone summarize differently from the whole.
   const nlohmann::json s1 = nlohmann::json::parse(test::read_file(d + "/s1/summary.json"));
   CHECK(s1["scenes"] != w["scenes"]);
