@@ -12,7 +12,18 @@ endif()
 include(Catch)
 catch_discover_tests(unveil_tests)
 
-# An outside project that finds the installed package and links unveil::unveil.
+# The include graph between lib/'s modules runs one way (docs/design.md, "Modules"); the second test
+# plants a back-include (control -> sim) and expects the check to name it.
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME layers COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py
+         --lib ${PROJECT_SOURCE_DIR}/lib)
+add_test(NAME layers_fail_on_back_include COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_layers.py
+         --lib ${PROJECT_SOURCE_DIR}/lib --plant ${PROJECT_SOURCE_DIR}/lib/src/control/roi.cpp:unveil/sim/vine_loop.hpp)
+set_tests_properties(layers_fail_on_back_include PROPERTIES
+  PASS_REGULAR_EXPRESSION "lib/src/control/roi.cpp:[0-9]+: includes \"unveil/sim/vine_loop.hpp\" \\(control may not reach sim\\)")
+
+# An outside project that finds the installed package and links unveil::control alone, and
+# unveil::unveil.
 add_test(NAME consumer_find_package
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DBUILD_DIR=${PROJECT_BINARY_DIR}
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer-work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
@@ -22,4 +33,24 @@ if(TARGET unveil_cli)
   string(REPLACE "." "\\." UNVEIL_VERSION_REGEX "${PROJECT_VERSION}")
   add_test(NAME cli_version COMMAND unveil_cli --version)
   set_tests_properties(cli_version PROPERTIES PASS_REGULAR_EXPRESSION "^unveil ${UNVEIL_VERSION_REGEX}\n$")
+endif()
+
+# No function in lib/ and apps/ is longer than 100 lines (counted as clang-tidy's
+# readability-function-size counts them); the second and third tests prove the check can fail, on
+# a planted 101-line function beside one of exactly 100 lines.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  set(UNVEIL_FUNCTION_SIZE ${CMAKE_CURRENT_SOURCE_DIR}/check_function_size.py)
+  set(UNVEIL_FUNCTION_SIZE_FIXTURE ${CMAKE_CURRENT_SOURCE_DIR}/fixtures/function_size/too_long.cpp)
+  add_test(NAME function_size
+    COMMAND Python3::Interpreter ${UNVEIL_FUNCTION_SIZE} --max-lines 100
+            ${PROJECT_SOURCE_DIR}/lib ${PROJECT_SOURCE_DIR}/apps)
+  add_test(NAME function_size_fails_on_fixture
+    COMMAND Python3::Interpreter ${UNVEIL_FUNCTION_SIZE} --max-lines 100 ${UNVEIL_FUNCTION_SIZE_FIXTURE})
+  set_tests_properties(function_size_fails_on_fixture PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME function_size_names_fixture
+    COMMAND Python3::Interpreter ${UNVEIL_FUNCTION_SIZE} --max-lines 100 ${UNVEIL_FUNCTION_SIZE_FIXTURE})
+  set_tests_properties(function_size_names_fixture PROPERTIES
+    PASS_REGULAR_EXPRESSION "too_long\\.cpp:14: 101 lines: too_long\n$"
+    FAIL_REGULAR_EXPRESSION "just_fits")
 endif()

@@ -1,4 +1,5 @@
-// Basic types of the control law. Eigen only: no PCL in this part of the API.
+/// @file
+/// Basic types of the control law. Eigen only: no PCL in this part of the API.
 #pragma once
 #include <Eigen/Core>
 #include <algorithm>
@@ -6,6 +7,8 @@
 #include <Eigen/Geometry>
 #include <vector>
 
+/// The unveil library: the control law of Papageorgiou et al. (u_c = v_c1 + v_c2, eq. (1)), the
+/// perception stages that classify a camera frame, the UR5e model and loop, and their I/O.
 namespace unveil {
 
 /// A camera body twist [v; w]: linear velocity first, then angular, both in the camera frame.
@@ -13,8 +16,15 @@ using Twist = Eigen::Matrix<double, 6, 1>;
 /// Points in the camera optical frame (z forward, x right, y down), metres.
 using Points = std::vector<Eigen::Vector3d>;
 
+/// pi, to double precision: the one definition every module uses (angles in radians throughout).
+constexpr double kPi = 3.14159265358979323846;
+
 /// Skew-symmetric matrix S(a), with S(a) b = a x b.
 Eigen::Matrix3d skew(const Eigen::Vector3d& a);
+
+/// |x| of a 3-vector without overflow or underflow of the squared norm (tiny or huge
+/// coordinates; the fast path is the plain norm); +inf if a coordinate is not finite.
+double safe_norm3(const Eigen::Vector3d& x);
 
 /// The largest |coordinate| [m] of a point the controller accepts: 1 km, far beyond any depth
 /// camera's range (a RealSense D435 measures to about 10 m). It makes every accepted point lie
@@ -35,6 +45,7 @@ inline bool is_valid_xyz(double x, double y, double z) {
   const double ax = std::abs(x), ay = std::abs(y), az = std::abs(z);
   return (ax <= L) & (ay <= L) & (az <= L) & (std::max(ax, std::max(ay, az)) >= e);
 }
+/// is_valid_xyz() of the point's coordinates.
 inline bool is_valid_point(const Eigen::Vector3d& p) { return is_valid_xyz(p.x(), p.y(), p.z()); }
 
 }  // namespace unveil
