@@ -14,6 +14,7 @@ PACKAGES=(build-essential cmake pkg-config libeigen3-dev libpcl-dev libopencv-de
           libboost-dev libomp-dev catch2 libcli11-dev libyaml-cpp-dev nlohmann-json3-dev python3-matplotlib)
 PACKAGES+=(doxygen)  # ./unveil.sh docs
 PACKAGES+=(libzstd-dev liblz4-dev)  # MCAP chunk compression (lib/src/io/mcap.cpp)
+PACKAGES+=(parallel)  # GNU parallel: the shard tests (tests/test_shards.cpp)
 BUILD_DIR=${UNVEIL_BUILD_DIR:-build}
 JOBS=$(nproc 2>/dev/null || echo 2)
 

@@ -23,6 +23,7 @@
 #include "common.hpp"
 #include "registry.hpp"
 #include "replay_inputs.hpp"
+#include "replay_lines.hpp"
 #include "unveil/control/roi.hpp"
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/core/error.hpp"
@@ -101,7 +102,7 @@ void add_clamps(nlohmann::json& j, const sim::PipelineResult& pr, const ControlP
 
 /// One recorded frame: the pipeline, the pose at its capture time, v_c1, v_c2, u_c as a JSON line.
 Outcome process_frame(const Options& o, const sim::Recording& rec, const sim::VinePipelineParams& pp,
-                      const sim::FrameRow& f) {
+                      const ReplayLineKeys& line_keys, const sim::FrameRow& f) {
   Outcome out;
   const std::string path = (fs::path(o.dir) / f.file).string();
   try {
@@ -127,6 +128,7 @@ Outcome process_frame(const Options& o, const sim::Recording& rec, const sim::Vi
     j["lever_clamped"] = pr.v2.lever_clamped;
     j["ms"] = pr.ms;
     j["pose_from"] = T ? "joints.csv" : "frames.csv";
+    line_keys.put(j, f);
     if (o.clamps) add_clamps(j, pr, rec.setup.control);
     out.ok = true;
     out.line = j.dump();
@@ -188,10 +190,11 @@ int run(const Options& o) {
   pp.ooi_range_m = rec.setup.ooi_range_m;
   pp.control = rec.setup.control;
   pp.threads = jobs > 1 ? 1 : o.threads;
+  const ReplayLineKeys line_keys(rec);
 
   int failed = 0;
   in_order(
-      frames.size(), jobs, [&](std::size_t k) { return process_frame(o, rec, pp, *frames[k]); },
+      frames.size(), jobs, [&](std::size_t k) { return process_frame(o, rec, pp, line_keys, *frames[k]); },
       [&](std::size_t k, const Outcome& r) {
         if (r.ok) {
           std::cout << r.line << '\n' << std::flush;
