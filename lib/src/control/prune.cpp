@@ -8,11 +8,13 @@
 #include <pcl/point_types.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 
+#include "../core/parallel_internal.hpp"
 #include "prune_internal.hpp"
 #include "unveil/control/barrier.hpp"
 #include "unveil/control/roi.hpp"
@@ -181,14 +183,17 @@ UnveilResult run_brute(const std::vector<Ray>& rays, const Points& obs, std::siz
   std::vector<RayAcc> acc(rays.size());
   const double reach = reach_distance(params), reach_sq = reach * reach;
   const long n = static_cast<long>(rays.size());
-#pragma omp parallel for schedule(dynamic, 4) num_threads(threads)
-  for (long i = 0; i < n; ++i) {
-    const Ray& r = rays[i];
-    for (const Eigen::Vector3d& p_o : obs) {
-      if (!near_segment(r, p_o.x(), p_o.y(), p_o.z(), reach_sq)) continue;
-      add_pair(r, p_o, params, acc[i]);  // pair_terms rejects invalid p_o itself
+  // The work pool of the frustum method, not an OpenMP region: libgomp's threads spin for
+  // milliseconds after a region and would take the core the next stage's helper needs.
+  parallel_detail::parallel_chunks(n, 4, threads, [&](long i0, long i1) {
+    for (long i = i0; i < i1; ++i) {
+      const Ray& r = rays[static_cast<std::size_t>(i)];
+      for (const Eigen::Vector3d& p_o : obs) {
+        if (!near_segment(r, p_o.x(), p_o.y(), p_o.z(), reach_sq)) continue;
+        add_pair(r, p_o, params, acc[static_cast<std::size_t>(i)]);  // pair_terms rejects invalid p_o itself
+      }
     }
-  }
+  });
   return finish(rays, acc, m, params);
 }
 
@@ -214,22 +219,25 @@ UnveilResult run_kdtree(const std::vector<Ray>& rays, const Points& obs, std::si
   tree.setInputCloud(cloud);
   const double reach = reach_distance(params), reach_sq = reach * reach;
   const long n = static_cast<long>(rays.size());
-#pragma omp parallel num_threads(threads)
-  {
-    std::vector<std::uint32_t> stamp(cloud->points.size(), 0);  // last ray (+1) that saw each point
+  // Per thread: the last (call, ray) that saw each tree point, so a call never mistakes another
+  // call's marks for its own (the scratch is kept from call to call).
+  static std::atomic<std::uint64_t> calls{0};
+  const std::uint64_t call = ++calls;
+  parallel_detail::parallel_chunks(n, 4, threads, [&](long i0, long i1) {
+    static thread_local std::vector<std::uint64_t> stamp;
+    if (stamp.size() < cloud->points.size()) stamp.resize(cloud->points.size(), 0);
     std::vector<int> idx;
     std::vector<float> dist_sq;
     std::vector<std::uint32_t> cand;
-#pragma omp for schedule(dynamic, 4)
-    for (long i = 0; i < n; ++i) {
-      const Ray& r = rays[i];
+    for (long i = i0; i < i1; ++i) {
+      const Ray& r = rays[static_cast<std::size_t>(i)];
       // Balls centred at (k + 1/2) h, k = 0..K-1, h = |p_i| / K <= reach, of radius
       // sqrt(reach^2 + (h/2)^2), cover every point within reach of the segment. Padded for floats.
       const std::size_t K = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(r.len / reach)));
       const double h = r.len / static_cast<double>(K);
       const double radius = std::sqrt(reach_sq + 0.25 * h * h) * (1.0 + 1e-5) + 1e-5 * (1.0 + r.len);
       cand.clear();
-      const std::uint32_t tag = static_cast<std::uint32_t>(i) + 1;
+      const std::uint64_t tag = (call << 32) | (static_cast<std::uint64_t>(i) + 1);
       // A ray so long that its balls outnumber the obstacles (huge coordinates): test them all.
       const bool all = K > cloud->points.size();
       if (all)
@@ -239,8 +247,8 @@ UnveilResult run_kdtree(const std::vector<Ray>& rays, const Points& obs, std::si
         const pcl::PointXYZ q(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
         tree.radiusSearch(q, radius, idx, dist_sq);
         for (int t : idx) {
-          if (stamp[t] == tag) continue;
-          stamp[t] = tag;
+          if (stamp[static_cast<std::size_t>(t)] == tag) continue;
+          stamp[static_cast<std::size_t>(t)] = tag;
           cand.push_back(static_cast<std::uint32_t>(t));
         }
       }
@@ -248,10 +256,10 @@ UnveilResult run_kdtree(const std::vector<Ray>& rays, const Points& obs, std::si
       for (std::uint32_t t : cand) {
         const Eigen::Vector3d& p_o = obs[source[t]];
         if (!near_segment(r, p_o.x(), p_o.y(), p_o.z(), reach_sq)) continue;
-        add_pair(r, p_o, params, acc[i]);
+        add_pair(r, p_o, params, acc[static_cast<std::size_t>(i)]);
       }
     }
-  }
+  });
   return finish(rays, acc, m, params);
 }
 }  // namespace

@@ -8,7 +8,7 @@
 /// order (within ~1e-15 relative of brute force; brute is bit-identical to the oracle).
 ///
 /// Methods:
-/// - brute:   every (i, j) pair, OpenMP over rays; a cheap exact pre-test skips pair_terms for
+/// - brute:   every (i, j) pair, the rays shared by the work pool; a cheap exact pre-test skips pair_terms for
 ///            pairs that are obviously out of range. Same arithmetic and order as
 ///            unveil_velocity_brute(), so bit-identical to it.
 /// - kdtree:  a FLANN KD-tree (pcl::KdTreeFLANN) over all obstacles; each segment 0 -> p_i is
@@ -66,7 +66,7 @@ bool simd_supported(SimdPath p);
 SimdPath simd_path();
 
 /// v_c2 of eq. (10)-(11) with the chosen pruning method, on `threads` threads (0:
-/// omp_get_max_threads(); brute and kdtree use OpenMP, frustum a pool that does not wait for a
+/// omp_get_max_threads(); every method runs on the work pool, which does not wait for a
 /// thread that has not started, see lib/src/core/parallel_internal.hpp). Same fields as unveil_velocity_brute(): n, m, pairs, clamp counts.
 UnveilResult unveil_velocity_pruned(const Points& ooi, const Points& obstacles, const ControlParams& params,
                                     PruneMethod method = kFastestPrune, int threads = 0);
