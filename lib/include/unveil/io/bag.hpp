@@ -12,20 +12,30 @@
 
 namespace unveil {
 
+/// One topic of a recording, over all its files.
 struct BagTopic {
+  /// The topic name and its message type (the channel's schema name).
+  ///@{
   std::string name, type;
-  std::size_t count = 0;
-  std::uint64_t first_ns = 0, last_ns = 0;  ///< log times of the first and last message
+  ///@}
+  std::size_t count = 0;  ///< messages on the topic
+  /// Log times [ns] of the first and last message.
+  ///@{
+  std::uint64_t first_ns = 0, last_ns = 0;
+  ///@}
 };
 
 /// The transforms of /tf and /tf_static: a tree, each child frame with its parent.
 class TfBuffer {
  public:
+  /// Adds one transform of `t.child` (a new parent drops the child's earlier samples; a sample at
+  /// the same stamp is replaced).
   void add(const TransformStamped& t, bool is_static);
   /// T_target_source at `stamp_ns` [ns]: chained through the common ancestor, each dynamic link
   /// interpolated between its two neighbouring samples. Throws Error naming both frames when no
   /// chain connects them, or the link and the span when the stamp is outside a link's samples.
   Eigen::Isometry3d lookup(const std::string& target, const std::string& source, std::int64_t stamp_ns) const;
+  /// Whether no transform was added.
   bool empty() const { return links_.empty(); }
 
  private:
@@ -38,6 +48,7 @@ class TfBuffer {
   std::map<std::string, Link> links_;  ///< by child frame
 };
 
+/// A ROS 2 recording: one .mcap file, or a rosbag2 directory of them.
 class RosBag {
  public:
   /// Whether `input` is a file ending in .mcap or a directory holding metadata.yaml.
@@ -45,17 +56,21 @@ class RosBag {
   /// Opens and indexes the recording; throws Error with a one-line message.
   explicit RosBag(const std::string& input);
 
+  /// One message of the recording.
   struct Message {
-    std::size_t file = 0;
-    const McapMessageRef* ref = nullptr;
+    std::size_t file = 0;                ///< index of its .mcap file in the recording
+    const McapMessageRef* ref = nullptr;  ///< where its bytes are in that file
   };
+  /// The path the recording was opened from.
   const std::string& input() const { return input_; }
+  /// Every topic of the recording, by name, with its message count and time span.
   std::vector<BagTopic> topics() const;
   /// The topic to read clouds from: `requested`, or the only PointCloud2 topic when empty. Throws
   /// Error listing the PointCloud2 topics present otherwise.
   std::string cloud_topic(const std::string& requested) const;
   /// The messages of `topic`, in log-time order (over all files).
   std::vector<Message> messages(const std::string& topic) const;
+  /// The bytes of one message.
   std::string data(const Message& m) const { return files_[m.file]->message_data(*m.ref); }
   /// /tf and /tf_static of the whole recording.
   TfBuffer tf() const;

@@ -12,20 +12,28 @@
 
 namespace unveil {
 
+/// One channel (a topic) of an MCAP file.
 struct McapChannel {
-  std::uint16_t id = 0;
-  std::string topic, message_encoding;  ///< message_encoding: "cdr" for ROS 2
-  std::string schema_name, schema_encoding;  ///< e.g. "sensor_msgs/msg/PointCloud2", "ros2msg"
+  std::uint16_t id = 0;  ///< channel id, as the messages name it
+  /// The topic and its message encoding ("cdr" for ROS 2).
+  ///@{
+  std::string topic, message_encoding;
+  ///@}
+  /// The schema's name and encoding, e.g. "sensor_msgs/msg/PointCloud2", "ros2msg".
+  ///@{
+  std::string schema_name, schema_encoding;
+  ///@}
 };
 
 /// Where one message's bytes are: in the file (chunk = npos) or in a chunk's decompressed records.
 struct McapMessageRef {
-  std::uint16_t channel = 0;
+  std::uint16_t channel = 0;  ///< id of the message's channel
   std::uint64_t log_time = 0;  ///< [ns]
-  std::size_t chunk = static_cast<std::size_t>(-1);
+  std::size_t chunk = static_cast<std::size_t>(-1);  ///< index of its chunk, or npos if in the file
   std::uint64_t offset = 0;  ///< of the Message record (opcode byte), in the file or the chunk
 };
 
+/// An indexed MCAP file, mapped or held in memory.
 class McapReader {
  public:
   /// Opens and indexes `path`; throws Error with a one-line message when it is not an MCAP file or
@@ -37,8 +45,11 @@ class McapReader {
   McapReader(const McapReader&) = delete;
   McapReader& operator=(const McapReader&) = delete;
 
+  /// The file's path (or the name given for bytes in memory).
   const std::string& path() const { return path_; }
+  /// Every channel of the file.
   const std::vector<McapChannel>& channels() const { return channels_; }
+  /// The channel with `id`; nullptr when there is none.
   const McapChannel* channel(std::uint16_t id) const;
   /// Every message, ordered by log time (file order among equal times).
   const std::vector<McapMessageRef>& messages() const { return messages_; }
@@ -46,11 +57,16 @@ class McapReader {
   std::string message_data(const McapMessageRef& ref) const;
   /// Non-empty when the file does not end properly or a chunk cannot be read: where and why.
   const std::string& truncation() const { return truncation_; }
+  /// Whether the index came from the summary section (rather than a scan of the data section).
   bool used_summary() const { return used_summary_; }
 
+  /// One Chunk record of the file.
   struct Chunk {
+    /// Offset and length of its (compressed) records in the file, and their size decompressed.
+    ///@{
     std::uint64_t records_offset = 0, records_length = 0, uncompressed_size = 0;
-    std::string compression;
+    ///@}
+    std::string compression;  ///< "zstd", "lz4" or empty (none)
   };
 
  private:

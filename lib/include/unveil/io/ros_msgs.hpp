@@ -11,35 +11,49 @@
 
 namespace unveil {
 
+/// A ROS time stamp.
 struct RosStamp {
-  std::int64_t sec = 0;
-  std::uint32_t nsec = 0;
+  std::int64_t sec = 0;    ///< whole seconds
+  std::uint32_t nsec = 0;  ///< nanoseconds within the second
+  /// [s], as a double.
   double seconds() const { return static_cast<double>(sec) + 1e-9 * static_cast<double>(nsec); }
   /// [ns]: exact, where a double in seconds keeps only ~0.2 us near today's epoch.
   std::int64_t nanoseconds() const { return sec * 1000000000 + static_cast<std::int64_t>(nsec); }
 };
 
+/// One field of a PointCloud2's points (sensor_msgs/msg/PointField).
 struct PointField {
-  std::string name;
-  std::uint32_t offset = 0;
+  std::string name;         ///< e.g. "x", "rgb", "label"
+  std::uint32_t offset = 0;  ///< [bytes] from the start of a point
   std::uint8_t datatype = 0;  ///< 1 INT8 2 UINT8 3 INT16 4 UINT16 5 INT32 6 UINT32 7 FLOAT32 8 FLOAT64
-  std::uint32_t count = 1;
+  std::uint32_t count = 1;  ///< elements of the datatype in the field
 };
 
+/// A sensor_msgs/msg/PointCloud2.
 struct PointCloud2 {
-  RosStamp stamp;
-  std::string frame_id;
+  RosStamp stamp;        ///< header.stamp
+  std::string frame_id;  ///< header.frame_id
+  /// Rows and points per row (height 1 for an unorganized cloud).
+  ///@{
   std::uint32_t height = 0, width = 0;
-  std::vector<PointField> fields;
-  bool is_bigendian = false;
+  ///@}
+  std::vector<PointField> fields;  ///< the layout of one point
+  bool is_bigendian = false;       ///< byte order of `data`
+  /// [bytes] of one point and of one row.
+  ///@{
   std::uint32_t point_step = 0, row_step = 0;
-  std::string data;
-  bool is_dense = false;
+  ///@}
+  std::string data;       ///< the points, row_step * height bytes
+  bool is_dense = false;  ///< true when no point is invalid
 };
 
+/// A geometry_msgs/msg/TransformStamped.
 struct TransformStamped {
-  RosStamp stamp;
-  std::string parent, child;   ///< header.frame_id, child_frame_id
+  RosStamp stamp;  ///< header.stamp
+  /// The parent and child frames (header.frame_id, child_frame_id).
+  ///@{
+  std::string parent, child;
+  ///@}
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< the child frame in the parent frame
 };
 
@@ -53,8 +67,10 @@ PointCloud2 decode_pointcloud2(const std::string& bytes, RosEncoding encoding);
 std::vector<TransformStamped> decode_tf_message(const std::string& bytes, RosEncoding encoding);
 
 /// The CDR (little endian) of a PointCloud2 / TFMessage: for writing bags and for tests.
+///@{
 std::string encode_pointcloud2_cdr(const PointCloud2& msg);
 std::string encode_tf_message_cdr(const std::vector<TransformStamped>& tfs);
+///@}
 
 /// The cloud of a PointCloud2: x y z as FLOAT32 or FLOAT64, `rgb`/`rgba` as a FLOAT32 holding the
 /// packed bytes or as UINT32, `label` of any numeric type, any field order, padding and

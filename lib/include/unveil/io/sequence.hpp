@@ -17,6 +17,7 @@ bool natural_less(const std::string& a, const std::string& b);
 /// a decimal time such as "1700000000.033333333" or "12.5"; nullopt otherwise.
 std::optional<double> stamp_from_name(const std::string& file_name);
 
+/// One PCD file of a sequence directory.
 struct SequenceFrame {
   std::string path;             ///< full path of the PCD
   std::string name;             ///< file name (the frame's "source")
@@ -29,14 +30,15 @@ std::vector<SequenceFrame> list_pcd_sequence(const std::string& dir);
 
 /// One pose of a TUM trajectory: the camera in the world frame at `stamp` [s].
 struct StampedPose {
-  double stamp = 0.0;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  double stamp = 0.0;  ///< [s]
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< the camera in the world frame
 };
 
 /// Parses a TUM trajectory ("timestamp tx ty tz qx qy qz qw" per line; '#' comments and blank
 /// lines skipped). Throws Error "FILE:LINE: ..." on a malformed line, a zero quaternion or stamps
 /// that are not increasing.
 std::vector<StampedPose> parse_tum(const std::string& text, const std::string& name);
+/// Reads the file at `path` and parses it with parse_tum.
 std::vector<StampedPose> read_tum(const std::string& path);
 /// The TUM text of `poses` (stamps with 9 decimals, full double precision elsewhere).
 std::string format_tum(const std::vector<StampedPose>& poses);

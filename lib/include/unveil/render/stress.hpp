@@ -36,7 +36,10 @@ using StressRng = std::mt19937_64;
 struct StressCase {
   ControlParams params;                          ///< the paper's values, or random ones (half of the cases)
   Eigen::Vector3d p_r = Eigen::Vector3d::Zero(); ///< ROI centre in the camera frame
-  Points ooi, obstacles;                         ///< the labeled cloud, invalid points mixed in
+  /// The labeled cloud (OOI and obstacle points), invalid points mixed in.
+  ///@{
+  Points ooi, obstacles;
+  ///@}
   /// 0: metres, 1: tiny (1e-9), 2: huge (x300: 15..900 m, up to the 1 km limit), 3: log-uniform
   /// 1e-9..1e3, 4: beyond the limit (x1e6: every such point is rejected as invalid)
   int scale_kind = 0;
@@ -50,8 +53,14 @@ struct StressLawStats {
   long evaluations = 0;  ///< control-law evaluations (brute force and each pruning method run)
   long non_finite = 0;   ///< evaluations with a non-finite twist
   long violations = 0;   ///< evaluations beyond a bound (or with wrong counts n, m)
-  double v_c2_angular = 0, v_c2_linear = 0, u_c_angular = 0, u_c_linear = 0;  ///< vs the n m bound
-  double v_c2_angular_pairs = 0, v_c2_linear_pairs = 0;                       ///< vs the P bound
+  /// Worst ratios vs the n m bound.
+  ///@{
+  double v_c2_angular = 0, v_c2_linear = 0, u_c_angular = 0, u_c_linear = 0;
+  ///@}
+  /// Worst ratios vs the P bound.
+  ///@{
+  double v_c2_angular_pairs = 0, v_c2_linear_pairs = 0;
+  ///@}
   long pair_mismatches = 0;    ///< pruned pair count differs from brute force
   double max_rel_diff = 0;     ///< max |v_c2 pruned - v_c2 brute| / (v_c2 n m bound)
   std::string max_diff_where;  ///< the case of max_rel_diff

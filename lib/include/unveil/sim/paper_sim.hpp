@@ -38,7 +38,7 @@
 
 namespace unveil {
 
-/// @file
+/// The controller a simulated run uses.
 enum class SimController { paper, reach_only, move_to_see, persistent };
 
 /// "paper", "reach-only", "move-to-see", "persistent-unveil".
@@ -58,11 +58,11 @@ SimController parse_controller(const std::string& name);
 /// With the FOV limit off and the radius calibrated to 0.1082 >= d_c, no clamp ever acts.
 ControlParams paper_control_params();
 
-/// @file
-//// The persistent-unveil parameters for Section V's scale (ROI 3.262 m, d_0 = 0.3 m): kernel d_0,
-//// neighbour 0.1 m, v_max 0.3 m/s (move-to-see's speed), no dead zone (success needs every sample).
+/// The persistent-unveil parameters for Section V's scale (ROI 3.262 m, d_0 = 0.3 m): kernel d_0,
+/// neighbour 0.1 m, v_max 0.3 m/s (move-to-see's speed), no dead zone (success needs every sample).
 PersistentParams paper_persistent_params();
 
+/// The settings of one simulated run of a paper scene.
 struct SimParams {
   /// The control gains and clamps (paper_control_params()).
   ControlParams control = paper_control_params();
@@ -89,9 +89,11 @@ struct SimParams {
   /// persistent-unveil: its parameters scaled to Section V (paper_persistent_params()), the period
   /// of its v_c2 [s] and the samples per steradian that make a sphere centre's weight A_o of
   /// eq. (8)'s extension kernel^2 / 6 at 1.8 m (a sphere on the ray pushes at full speed).
+  ///@{
   PersistentParams persistent = paper_persistent_params();
   double persistent_period = 0.02;
   double persistent_samples_per_sr = 216.0;
+  ///@}
 
   /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;

@@ -164,8 +164,10 @@ struct VineLoopConfig {
   PersistentParams persistent;
   /// move-to-see: spacing of the 3x3 array of virtual cameras [m] and the camera's speed along
   /// the gradient [m/s]; Section V's 0.1 m and 0.3 m/s scaled by the ROI radii (0.4 / 3.262).
+  ///@{
   double mts_spacing = 0.012;
   double mts_speed = 0.037;
+  ///@}
   /// Settling: distance to the ROI centre at most r + settle_tol_m and theta below settle_theta.
   ///@{
   double settle_tol_m = 0.005;
@@ -307,8 +309,8 @@ std::size_t vine_ooi_count(VirtualRealSense& cam, const Eigen::Isometry3d& T_wor
 /// T_world_cam * (spacing a, spacing b, 0) (mts_index(a, b) order) and the camera-frame unit
 /// direction move_to_see_direction gives (zero at a local maximum).
 struct MoveToSeeView {
-  std::array<std::size_t, 9> counts{};
-  Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+  std::array<std::size_t, 9> counts{};  ///< OOI count of each virtual camera, mts_index(a, b) order
+  Eigen::Vector3d direction = Eigen::Vector3d::Zero();  ///< unit direction (camera frame), or zero
 };
 /// Renders the eight virtual cameras around T_world_cam with `cam` (same time and seed); the
 /// centre's count is `centre` when >= 0 (the in-hand frame's own), else rendered as well.
