@@ -216,7 +216,7 @@ const Registrar reg("replay",
                     [](CLI::App& sub) -> std::function<int()> {
                       auto o = std::make_shared<Options>();
                       sub.add_option("dir", o->dir, "the recording: unveil vine --out DIR, a directory of PCD files, FILE.mcap or a rosbag2 directory")->required();
-                      sub.add_option("--jobs", o->jobs, "frames processed in parallel (default 1)");
+                      sub.add_option("--jobs", o->jobs, "frames processed in parallel (default 1)")->type_name("INT");
                       sub.add_option("--shard", o->shard,
                                      "I/K: process only the I-th (1..K) of K contiguous blocks of frames; the K outputs "
                                      "concatenate to the whole");

@@ -283,25 +283,26 @@ const Registrar reg(
     [](CLI::App& sub) -> std::function<int()> {
       auto o = std::make_shared<Options>();
       sub.add_option("--preset", o->preset, "scene generator (only 'paper', Section V)");
-      sub.add_option("--scenes", o->scenes, "number of scenes N of the whole run");
-      sub.add_option("--seed", o->seed, "run seed S; scene i depends only on (S, i)");
+      sub.add_option("--scenes", o->scenes, "number of scenes N of the whole run")->type_name("INT");
+      sub.add_option("--seed", o->seed, "run seed S; scene i depends only on (S, i)")->type_name("INT");
       sub.add_option("--controller", o->controller, "paper | reach-only | move-to-see | persistent-unveil (v_c1 + the OOI memory and normalised v_c2 of docs/controller.md) (default paper)");
-      sub.add_option("--jobs", o->jobs, "worker threads (results do not depend on it)");
+      sub.add_option("--jobs", o->jobs, "worker threads (results do not depend on it)")->type_name("INT");
       sub.add_option("--shard", o->shard, "I/K: run only the I-th (1-based) of K disjoint slices of the N scenes");
       sub.add_option("--out", o->out, "directory for scenes.csv, summary.json and the PNG figures");
       sub.add_flag("--force", o->force, "write into a non-empty --out directory");
       sub.add_flag("--no-figures", o->no_figures, "with --out: write the CSV and JSON only, no PNG");
       sub.add_option("--figure-scene", o->figure_scene, "scene index of the Fig. 4-like figure (default: the first "
-                                                        "scene of the run with a partly occluded start)");
+                                                        "scene of the run with a partly occluded start)")->type_name("INT");
       sub.add_option("--dt", o->dt, "integration step [s] (default 0.002)");
       sub.add_option("--t-max", o->t_max, "time limit per scene [s] (default 10)");
       sub.add_option("--r-hat-min", o->r_hat_min, "smallest r_hat the barrier is evaluated at [m] (default 0.01)");
-      sub.add_option("--ooi-points", o->ooi_points, "OOI samples along the segment (default 100)");
+      sub.add_option("--ooi-points", o->ooi_points, "OOI samples along the segment (default 100)")->type_name("INT");
       sub.add_option("--visibility-radius", o->visibility_radius,
                      "radius of the sphere each obstacle hides [m] (default: the calibrated 0.0754)");
       sub.add_option("--fov", o->fov, "full field of view H,V [deg] (default 69,42; 0,0 = unlimited)");
       sub.add_option("--calibrate", o->calibrate,
-                     "print the visibility radius giving a 48.09 % mean initial visibility over N scenes, and exit");
+                     "print the visibility radius giving a 48.09 % mean initial visibility over N scenes, and exit")
+          ->type_name("INT");
       return [o] { return run(*o); };
     });
 

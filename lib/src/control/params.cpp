@@ -29,4 +29,15 @@ std::string ControlParams::validate() const {
   return {};
 }
 
+ControlParams vine_control_params() {
+  ControlParams c;  // the paper's gains: d_c = 1e-3 m, d_0 = 0.01 m, k = 0.05, k_p = k_o = 5, r = 0.4 m
+  // Lever arm clamp of eq. (9) for the closed loop: 5 cm instead of the library's 1 mm numerical
+  // guard. w_ij grows like 1/|p_hat - p_i|, so on the vine the obstacles touching the stalk (the
+  // cane it hangs from, the wire across it, the berries at its foot: lever arms of 0-5 cm, about a
+  // quarter of the pairs) carry ~80 % of sum |w_ij| and steer the camera whatever the leaves do;
+  // no camera motion inside the ROI separates them from the stalk. Above 5 cm, eq. (9) is exact.
+  c.lever_min = 0.05;
+  return c;
+}
+
 }  // namespace unveil

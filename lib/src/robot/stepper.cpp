@@ -1,10 +1,13 @@
 #include "unveil/control/params.hpp"
 #include "unveil/robot/stepper.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+
+#include "unveil/core/error.hpp"
 
 namespace unveil {
 
@@ -168,6 +171,66 @@ StepResult Stepper::step(const JointVector& q, const Twist& v_c1, const Twist& v
   StepResult r = step(q, u_c, dt);
   r.v_c2_stale = stale;
   return r;
+}
+
+namespace {
+Eigen::Matrix<double, 6, 1> body_error(const Eigen::Isometry3d& T_cur, const Eigen::Isometry3d& T_goal) {
+  const Eigen::Isometry3d T_err = T_cur.inverse() * T_goal;  // in the current camera frame
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = T_err.translation();
+  const Eigen::AngleAxisd aa(T_err.rotation());
+  e.tail<3>() = aa.angle() * aa.axis();
+  return e;
+}
+double wrap_pi(double a) { return std::remainder(a, 2 * kPi); }
+}  // namespace
+
+JointVector solve_camera_ik(const Ur5e& arm, const Eigen::Isometry3d& T_base_cam_goal, const StepperParams& limits) {
+  const double pans[] = {0, kPi / 4, -kPi / 4, kPi / 2, -kPi / 2, 3 * kPi / 4, -3 * kPi / 4, kPi};
+  const double shoulders[] = {-kPi / 4, -kPi / 2, -3 * kPi / 4};
+  const double elbows[] = {kPi / 2, -kPi / 2};
+  const double wrist2s[] = {kPi / 2, -kPi / 2};
+  bool found = false;
+  JointVector best = JointVector::Zero();
+  double best_score = -1.0;
+  for (double q1 : pans)
+    for (double q2 : shoulders)
+      for (double q3 : elbows)
+        for (double q5 : wrist2s) {
+          JointVector q;
+          q << q1, q2, q3, -kPi / 2, q5, 0.0;
+          bool ok = false;
+          for (int it = 0; it < 300; ++it) {
+            const Eigen::Matrix<double, 6, 1> e = body_error(arm.fk_cam(q), T_base_cam_goal);
+            if (e.head<3>().norm() < 1e-10 && e.tail<3>().norm() < 1e-10) {
+              ok = true;
+              break;
+            }
+            const Jacobian6 J = arm.jacobian_cam(q);
+            const double lambda2 = 1e-6;
+            JointVector dq = J.transpose() * (J * J.transpose() + lambda2 * Jacobian6::Identity()).ldlt().solve(e);
+            const double step = dq.cwiseAbs().maxCoeff();
+            if (step > 0.5) dq *= 0.5 / step;
+            q += dq;
+          }
+          if (!ok) continue;
+          for (int i = 0; i < 6; ++i) q(i) = wrap_pi(q(i));
+          bool inside = true;
+          for (int i = 0; i < 6; ++i)
+            inside = inside && q(i) > limits.q_min(i) + limits.limit_margin + 0.05 && q(i) < limits.q_max(i) - limits.limit_margin - 0.05;
+          if (!inside) continue;
+          // Conditioning: the smallest singular value of J_cam, sqrt(lambda_min(J' J)).
+          const Jacobian6 J = arm.jacobian_cam(q);
+          const Eigen::SelfAdjointEigenSolver<Jacobian6> eig(J.transpose() * J, Eigen::EigenvaluesOnly);
+          const double score = std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
+          if (score > best_score) {
+            best_score = score;
+            best = q;
+            found = true;
+          }
+        }
+  if (!found) throw Error("inverse kinematics: no joint solution reaches the camera start pose (move the base or give --q0)");
+  return best;
 }
 
 }  // namespace unveil

@@ -144,4 +144,11 @@ LoopStep TwoRateLoop::step(double t) {
   return out;
 }
 
+TwoRateLoopParams vine_loop_params() {
+  TwoRateLoopParams p;
+  p.control = vine_control_params();
+  p.low_pass_input = LowPassInput::v_c2;
+  return p;
+}
+
 }  // namespace unveil

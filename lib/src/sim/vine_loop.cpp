@@ -20,7 +20,6 @@
 namespace unveil::sim {
 
 namespace {
-constexpr double kVineLeverMin = 0.05;  // [m], see vine_control_params()
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 }  // namespace
@@ -167,86 +166,8 @@ Eigen::Isometry3d default_T_world_base() {
   return base_from_xyz_yaw(0.40, -0.60, 0.75, kPi / 2);
 }
 
-namespace {
-Eigen::Matrix<double, 6, 1> body_error(const Eigen::Isometry3d& T_cur, const Eigen::Isometry3d& T_goal) {
-  const Eigen::Isometry3d T_err = T_cur.inverse() * T_goal;  // in the current camera frame
-  Eigen::Matrix<double, 6, 1> e;
-  e.head<3>() = T_err.translation();
-  const Eigen::AngleAxisd aa(T_err.rotation());
-  e.tail<3>() = aa.angle() * aa.axis();
-  return e;
-}
-double wrap_pi(double a) { return std::remainder(a, 2 * kPi); }
-}  // namespace
-
-JointVector solve_camera_ik(const Ur5e& arm, const Eigen::Isometry3d& T_base_cam_goal, const StepperParams& limits) {
-  const double pans[] = {0, kPi / 4, -kPi / 4, kPi / 2, -kPi / 2, 3 * kPi / 4, -3 * kPi / 4, kPi};
-  const double shoulders[] = {-kPi / 4, -kPi / 2, -3 * kPi / 4};
-  const double elbows[] = {kPi / 2, -kPi / 2};
-  const double wrist2s[] = {kPi / 2, -kPi / 2};
-  bool found = false;
-  JointVector best = JointVector::Zero();
-  double best_score = -1.0;
-  for (double q1 : pans)
-    for (double q2 : shoulders)
-      for (double q3 : elbows)
-        for (double q5 : wrist2s) {
-          JointVector q;
-          q << q1, q2, q3, -kPi / 2, q5, 0.0;
-          bool ok = false;
-          for (int it = 0; it < 300; ++it) {
-            const Eigen::Matrix<double, 6, 1> e = body_error(arm.fk_cam(q), T_base_cam_goal);
-            if (e.head<3>().norm() < 1e-10 && e.tail<3>().norm() < 1e-10) {
-              ok = true;
-              break;
-            }
-            const Jacobian6 J = arm.jacobian_cam(q);
-            const double lambda2 = 1e-6;
-            JointVector dq = J.transpose() * (J * J.transpose() + lambda2 * Jacobian6::Identity()).ldlt().solve(e);
-            const double step = dq.cwiseAbs().maxCoeff();
-            if (step > 0.5) dq *= 0.5 / step;
-            q += dq;
-          }
-          if (!ok) continue;
-          for (int i = 0; i < 6; ++i) q(i) = wrap_pi(q(i));
-          bool inside = true;
-          for (int i = 0; i < 6; ++i)
-            inside = inside && q(i) > limits.q_min(i) + limits.limit_margin + 0.05 && q(i) < limits.q_max(i) - limits.limit_margin - 0.05;
-          if (!inside) continue;
-          // Conditioning: the smallest singular value of J_cam, sqrt(lambda_min(J' J)).
-          const Jacobian6 J = arm.jacobian_cam(q);
-          const Eigen::SelfAdjointEigenSolver<Jacobian6> eig(J.transpose() * J, Eigen::EigenvaluesOnly);
-          const double score = std::sqrt(std::max(0.0, eig.eigenvalues()(0)));
-          if (score > best_score) {
-            best_score = score;
-            best = q;
-            found = true;
-          }
-        }
-  if (!found) throw Error("inverse kinematics: no joint solution reaches the camera start pose (move the base or give --q0)");
-  return best;
-}
-
 // ------------------------------------------------------------------------------------------------
 // The loop
-
-ControlParams vine_control_params() {
-  ControlParams c;  // the paper's gains: d_c = 1e-3 m, d_0 = 0.01 m, k = 0.05, k_p = k_o = 5, r = 0.4 m
-  // Lever arm clamp of eq. (9) for the closed loop: 5 cm instead of the library's 1 mm numerical
-  // guard. w_ij grows like 1/|p_hat - p_i|, so on the vine the obstacles touching the stalk (the
-  // cane it hangs from, the wire across it, the berries at its foot: lever arms of 0-5 cm, about a
-  // quarter of the pairs) carry ~80 % of sum |w_ij| and steer the camera whatever the leaves do;
-  // no camera motion inside the ROI separates them from the stalk. Above 5 cm, eq. (9) is exact.
-  c.lever_min = kVineLeverMin;
-  return c;
-}
-
-TwoRateLoopParams vine_loop_params() {
-  TwoRateLoopParams p;
-  p.control = vine_control_params();
-  p.low_pass_input = LowPassInput::v_c2;
-  return p;
-}
 
 std::string VineLoopConfig::validate() const {
   std::ostringstream os;

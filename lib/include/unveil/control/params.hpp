@@ -46,4 +46,8 @@ struct ControlParams {
   std::string validate() const;
 };
 
+/// The vine loop's control parameters: the paper's gains (ControlParams' defaults) with the clamps
+/// chosen for the loop (see VineLoopConfig::loop and docs/results.md).
+ControlParams vine_control_params();
+
 }  // namespace unveil

@@ -101,4 +101,10 @@ class Stepper {
   std::string params_error_;
 };
 
+/// Numerical inverse kinematics of the camera frame (damped Newton on the body error, several
+/// seeds): joints q with fk_cam(q) = T_base_cam_goal, inside the stepper's position limits with
+/// their margin, preferring the best-conditioned solution. Throws Error when no seed converges
+/// to 1e-9 m / 1e-9 rad.
+JointVector solve_camera_ik(const Ur5e& arm, const Eigen::Isometry3d& T_base_cam_goal, const StepperParams& limits);
+
 }  // namespace unveil

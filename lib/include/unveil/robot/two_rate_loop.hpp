@@ -132,4 +132,7 @@ class TwoRateLoop {
   double t0_;
 };
 
+/// The vine loop's two-rate parameters: 2 ms, pole -2.5 on v_c2 only, vine_control_params().
+TwoRateLoopParams vine_loop_params();
+
 }  // namespace unveil

@@ -112,17 +112,14 @@ Eigen::Isometry3d default_T_world_base();
 /// T_world_base from X,Y,Z [m] and a yaw about world z [rad].
 Eigen::Isometry3d base_from_xyz_yaw(double x, double y, double z, double yaw);
 
-/// Numerical inverse kinematics of the camera frame (damped Newton on the body error, several
-/// seeds): joints q with fk_cam(q) = T_base_cam_goal, inside the stepper's position limits with
-/// their margin, preferring the best-conditioned solution. Throws Error when no seed converges
-/// to 1e-9 m / 1e-9 rad.
-JointVector solve_camera_ik(const Ur5e& arm, const Eigen::Isometry3d& T_base_cam_goal, const StepperParams& limits);
 
-/// The vine loop's control parameters: the paper's gains (ControlParams' defaults) with the clamps
-/// chosen for the loop (see VineLoopConfig::loop and docs/results.md).
-ControlParams vine_control_params();
-/// The vine loop's two-rate parameters: 2 ms, pole -2.5 on v_c2 only, vine_control_params().
-TwoRateLoopParams vine_loop_params();
+/// The vine loop's gains, inverse kinematics and two-rate parameters live with the controller and
+/// the robot (control/params.hpp, robot/stepper.hpp, robot/two_rate_loop.hpp); these names keep
+/// them reachable as sim:: too.
+using unveil::solve_camera_ik;
+using unveil::vine_control_params;
+using unveil::vine_loop_params;
+
 
 /// The closed loop of Section VI on the virtual rig: rates, controller, camera and arm set-up.
 struct VineLoopConfig {
