@@ -54,7 +54,8 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/unveilConfig.cmake
 # The frustum kernels (prune*.cpp) vectorise sqrt and log: -fno-math-errno lets GCC use the vector
 # sqrt, and glibc's vector math library (libmvec, x86_64) supplies the vector log. Without libmvec
 # the same loops run with the scalar log.
-set_source_files_properties(src/control/prune.cpp src/control/prune_frustum.cpp
+set_source_files_properties(src/control/prune.cpp src/control/prune_brute.cpp src/control/prune_kdtree.cpp
+  src/control/prune_frustum.cpp
   src/control/prune_frustum_avx2.cpp src/control/prune_frustum_avx512.cpp
   PROPERTIES COMPILE_OPTIONS "-fno-math-errno")
 find_library(UNVEIL_LIBMVEC NAMES mvec)

@@ -1,11 +1,9 @@
-// The pruning methods' names, the choice of the frustum kernel's instruction set, the brute-force
-// and KD-tree methods and the entry points (prune.hpp). The frustum method is in prune_frustum.cpp,
-// its vector kernels in prune_frustum*.cpp (see prune_internal.hpp).
+// The pruning methods' names, the choice of the frustum kernel's instruction set and the entry
+// points (prune.hpp). Each method has its file: prune_brute.cpp, prune_kdtree.cpp and
+// prune_frustum.cpp (its vector kernels in prune_frustum*.cpp), sharing prune_internal.hpp.
 #include "unveil/control/prune.hpp"
 
 #include <omp.h>
-#include <pcl/kdtree/kdtree_flann.h>
-#include <pcl/point_types.h>
 
 #include <algorithm>
 #include <atomic>
@@ -14,7 +12,6 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "../core/parallel_internal.hpp"
 #include "prune_internal.hpp"
 #include "unveil/control/barrier.hpp"
 #include "unveil/control/roi.hpp"
@@ -153,115 +150,8 @@ namespace {
 
 using namespace prune_detail;
 
-/// Cheap pre-test, exact superset of pair_terms()'s `contributes`: projection s = d'p_o within
-/// (-eps, |p_i| + eps) and squared distance to the line below reach^2.
-inline bool near_segment(const Ray& r, double ox, double oy, double oz, double reach_sq) {
-  const double s = r.d.x() * ox + r.d.y() * oy + r.d.z() * oz;
-  const double eps = 1e-9 * (1.0 + r.len);
-  if (s <= -eps || s >= r.len + eps) return false;
-  const double ex = ox - s * r.d.x(), ey = oy - s * r.d.y(), ez = oz - s * r.d.z();
-  return ex * ex + ey * ey + ez * ez < reach_sq;  // squared distance
-}
-
-/// Eq. (5)-(9) for one candidate, added to w_i of eq. (10) when it contributes: pair_terms()
-/// itself. Used by brute and kdtree, which are bit-identical to unveil_velocity_brute().
-inline void add_pair(const Ray& r, const Eigen::Vector3d& p_o, const ControlParams& params, RayAcc& acc) {
-  const PairTerms t = pair_terms(r.p, p_o, params);
-  if (!t.contributes) return;
-  acc.w += t.w;
-  ++acc.pairs;
-  acc.r_hat_clamped += t.r_hat_clamped ? 1 : 0;
-  acc.lever_clamped += t.lever_clamped ? 1 : 0;
-}
-
 int resolve_threads(int threads) { return threads > 0 ? threads : std::max(1, omp_get_max_threads()); }
 
-// ---------------------------------------------------------------------------------------------
-// brute: all n m pairs.
-UnveilResult run_brute(const std::vector<Ray>& rays, const Points& obs, std::size_t m, const ControlParams& params,
-                       int threads) {
-  std::vector<RayAcc> acc(rays.size());
-  const double reach = reach_distance(params), reach_sq = reach * reach;
-  const long n = static_cast<long>(rays.size());
-  // The work pool of the frustum method, not an OpenMP region: libgomp's threads spin for
-  // milliseconds after a region and would take the core the next stage's helper needs.
-  parallel_detail::parallel_chunks(n, 4, threads, [&](long i0, long i1) {
-    for (long i = i0; i < i1; ++i) {
-      const Ray& r = rays[static_cast<std::size_t>(i)];
-      for (const Eigen::Vector3d& p_o : obs) {
-        if (!near_segment(r, p_o.x(), p_o.y(), p_o.z(), reach_sq)) continue;
-        add_pair(r, p_o, params, acc[static_cast<std::size_t>(i)]);  // pair_terms rejects invalid p_o itself
-      }
-    }
-  });
-  return finish(rays, acc, m, params);
-}
-
-// ---------------------------------------------------------------------------------------------
-// kdtree: FLANN KD-tree over the obstacles, the segment covered by balls.
-UnveilResult run_kdtree(const std::vector<Ray>& rays, const Points& obs, std::size_t m, const ControlParams& params,
-                        int threads) {
-  std::vector<RayAcc> acc(rays.size());
-  if (rays.empty() || m == 0) return finish(rays, acc, m, params);
-  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
-  std::vector<std::uint32_t> source;  // tree index -> obstacle index
-  cloud->points.reserve(m);
-  source.reserve(m);
-  for (std::size_t j = 0; j < obs.size(); ++j) {
-    if (!is_valid_point(obs[j])) continue;
-    cloud->points.emplace_back(static_cast<float>(obs[j].x()), static_cast<float>(obs[j].y()),
-                               static_cast<float>(obs[j].z()));
-    source.push_back(static_cast<std::uint32_t>(j));
-  }
-  cloud->width = static_cast<std::uint32_t>(cloud->points.size());
-  cloud->height = 1;
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);  // unsorted results: faster
-  tree.setInputCloud(cloud);
-  const double reach = reach_distance(params), reach_sq = reach * reach;
-  const long n = static_cast<long>(rays.size());
-  // Per thread: the last (call, ray) that saw each tree point, so a call never mistakes another
-  // call's marks for its own (the scratch is kept from call to call).
-  static std::atomic<std::uint64_t> calls{0};
-  const std::uint64_t call = ++calls;
-  parallel_detail::parallel_chunks(n, 4, threads, [&](long i0, long i1) {
-    static thread_local std::vector<std::uint64_t> stamp;
-    if (stamp.size() < cloud->points.size()) stamp.resize(cloud->points.size(), 0);
-    std::vector<int> idx;
-    std::vector<float> dist_sq;
-    std::vector<std::uint32_t> cand;
-    for (long i = i0; i < i1; ++i) {
-      const Ray& r = rays[static_cast<std::size_t>(i)];
-      // Balls centred at (k + 1/2) h, k = 0..K-1, h = |p_i| / K <= reach, of radius
-      // sqrt(reach^2 + (h/2)^2), cover every point within reach of the segment. Padded for floats.
-      const std::size_t K = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(r.len / reach)));
-      const double h = r.len / static_cast<double>(K);
-      const double radius = std::sqrt(reach_sq + 0.25 * h * h) * (1.0 + 1e-5) + 1e-5 * (1.0 + r.len);
-      cand.clear();
-      const std::uint64_t tag = (call << 32) | (static_cast<std::uint64_t>(i) + 1);
-      // A ray so long that its balls outnumber the obstacles (huge coordinates): test them all.
-      const bool all = K > cloud->points.size();
-      if (all)
-        for (std::size_t t = 0; t < cloud->points.size(); ++t) cand.push_back(static_cast<std::uint32_t>(t));
-      for (std::size_t k = 0; !all && k < K; ++k) {
-        const Eigen::Vector3d c = ((static_cast<double>(k) + 0.5) * h) * r.d;
-        const pcl::PointXYZ q(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()));
-        tree.radiusSearch(q, radius, idx, dist_sq);
-        for (int t : idx) {
-          if (stamp[static_cast<std::size_t>(t)] == tag) continue;
-          stamp[static_cast<std::size_t>(t)] = tag;
-          cand.push_back(static_cast<std::uint32_t>(t));
-        }
-      }
-      std::sort(cand.begin(), cand.end());  // ascending obstacle index: the oracle's order
-      for (std::uint32_t t : cand) {
-        const Eigen::Vector3d& p_o = obs[source[t]];
-        if (!near_segment(r, p_o.x(), p_o.y(), p_o.z(), reach_sq)) continue;
-        add_pair(r, p_o, params, acc[static_cast<std::size_t>(i)]);
-      }
-    }
-  });
-  return finish(rays, acc, m, params);
-}
 }  // namespace
 
 UnveilResult unveil_velocity_pruned(const Points& ooi, const Points& obstacles, const ControlParams& params,

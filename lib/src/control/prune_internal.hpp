@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "unveil/control/barrier.hpp"
 #include "unveil/control/types.hpp"
 #include "unveil/control/unveil.hpp"
 #include "unveil/control/prune.hpp"
@@ -277,5 +278,35 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
 /// Eq. (11) over the rays in input order, and the totals.
 UnveilResult finish(const std::vector<Ray>& rays, const std::vector<RayAcc>& acc, std::size_t m,
                     const ControlParams& params);
+
+/// Cheap pre-test, exact superset of pair_terms()'s `contributes`: projection s = d'p_o within
+/// (-eps, |p_i| + eps) and squared distance to the line below reach^2.
+inline bool near_segment(const Ray& r, double ox, double oy, double oz, double reach_sq) {
+  const double s = r.d.x() * ox + r.d.y() * oy + r.d.z() * oz;
+  const double eps = 1e-9 * (1.0 + r.len);
+  if (s <= -eps || s >= r.len + eps) return false;
+  const double ex = ox - s * r.d.x(), ey = oy - s * r.d.y(), ez = oz - s * r.d.z();
+  return ex * ex + ey * ey + ez * ez < reach_sq;  // squared distance
+}
+
+/// Eq. (5)-(9) for one candidate, added to w_i of eq. (10) when it contributes: pair_terms()
+/// itself. Used by brute and kdtree, which are bit-identical to unveil_velocity_brute().
+inline void add_pair(const Ray& r, const Eigen::Vector3d& p_o, const ControlParams& params, RayAcc& acc) {
+  const PairTerms t = pair_terms(r.p, p_o, params);
+  if (!t.contributes) return;
+  acc.w += t.w;
+  ++acc.pairs;
+  acc.r_hat_clamped += t.r_hat_clamped ? 1 : 0;
+  acc.lever_clamped += t.lever_clamped ? 1 : 0;
+}
+
+/// The brute-force method (prune_brute.cpp) on the valid rays: every pair, the rays shared by the
+/// work pool; m is the number of valid obstacles.
+UnveilResult run_brute(const std::vector<Ray>& rays, const Points& obs, std::size_t m, const ControlParams& params,
+                       int threads);
+
+/// The KD-tree method (prune_kdtree.cpp) on the valid rays.
+UnveilResult run_kdtree(const std::vector<Ray>& rays, const Points& obs, std::size_t m, const ControlParams& params,
+                        int threads);
 
 }  // namespace unveil::prune_detail
