@@ -28,6 +28,7 @@
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
+#include "unveil/sim/paper_sim.hpp"
 #include "unveil/sim/recording.hpp"
 #include "unveil/sim/vine_loop.hpp"
 
@@ -53,25 +54,12 @@ struct Outcome {
   std::string line;  ///< JSON line, or the error message
 };
 
-/// --shard I/K as (I, K); (1, 1) when not given.
-std::pair<long, long> parse_shard(const std::string& shard) {
-  if (shard.empty()) return {1, 1};
-  const auto slash = shard.find('/');
-  if (slash == std::string::npos) throw Error("--shard '" + shard + "': must be I/K, e.g. 2/8");
-  const long i = parse_count(shard.substr(0, slash), "--shard I", 1);
-  const long k = parse_count(shard.substr(slash + 1), "--shard K", 1);
-  if (i > k) throw Error("--shard '" + shard + "': I must be between 1 and K");
-  return {i, k};
-}
-
 /// The recorded frames of shard I of K: the contiguous block [N (I-1) / K, N I / K).
-std::vector<const sim::FrameRow*> shard_frames(const sim::Recording& rec, long shard_i, long shard_k) {
+std::vector<const sim::FrameRow*> shard_frames(const sim::Recording& rec, std::size_t shard_i, std::size_t shard_k) {
   std::vector<const sim::FrameRow*> frames;
   for (const auto& f : rec.frames)
     if (!f.file.empty()) frames.push_back(&f);
-  const std::size_t n_all = frames.size();
-  const std::size_t first = n_all * static_cast<std::size_t>(shard_i - 1) / static_cast<std::size_t>(shard_k);
-  const std::size_t last = n_all * static_cast<std::size_t>(shard_i) / static_cast<std::size_t>(shard_k);
+  const auto [first, last] = unveil::shard_range(frames.size(), shard_i, shard_k);
   return std::vector<const sim::FrameRow*>(frames.begin() + static_cast<long>(first), frames.begin() + static_cast<long>(last));
 }
 

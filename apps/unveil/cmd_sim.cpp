@@ -126,8 +126,8 @@ int run_calibration(const Options& o, const Setup& st) {
   return 0;
 }
 
-/// --shard I/K (1/1 without it).
-std::pair<std::size_t, std::size_t> parse_shard(const std::string& shard) {
+/// --shard I/K (1/1 without it), in the words of sim's parse_count.
+std::pair<std::size_t, std::size_t> parse_sim_shard(const std::string& shard) {
   if (shard.empty()) return {1, 1};
   const auto slash = shard.find('/');
   if (slash == std::string::npos) throw Error("--shard '" + shard + "': must be I/K, e.g. 2/8");
@@ -247,7 +247,7 @@ int run(const Options& o) {
 
   const std::uint64_t scenes = parse_count(o.scenes, "--scenes", 1);
   const int jobs = static_cast<int>(parse_count(o.jobs, "--jobs", 1));
-  const auto [shard_i, shard_k] = parse_shard(o.shard);
+  const auto [shard_i, shard_k] = parse_sim_shard(o.shard);
   const auto [first, last] = shard_range(scenes, shard_i, shard_k);
   prepare_out_dir(o);
 

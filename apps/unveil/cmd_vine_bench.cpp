@@ -2,6 +2,7 @@
 // per scene, scenes in parallel; the aggregate on stdout (a table, or one JSON object with --json),
 // and with --out DIR the per-scene CSV, the per-frame truth, summary.json and two figures.
 // The library side is lib/include/unveil/sim/vine_bench.hpp (definitions of every per-scene value).
+#include <tuple>
 #include <unistd.h>
 
 #include <chrono>
@@ -14,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common.hpp"
 #include "registry.hpp"
 #include "unveil/io/cli_parse.hpp"
 #include "unveil/core/error.hpp"
@@ -102,13 +104,7 @@ BenchPlan parse_plan(const Options& o) {
   if (!(p.params.duration_s > 0.0)) throw Error("--duration: '" + o.duration + "' must be positive [s]");
   p.params.ceiling = o.ceiling;
   if (const std::string e = p.params.validate(); !e.empty()) throw Error("bad parameter: " + e);
-  if (!o.shard.empty()) {
-    const auto slash = o.shard.find('/');
-    if (slash == std::string::npos) throw Error("--shard '" + o.shard + "': must be I/K, e.g. 2/8");
-    p.shard_i = static_cast<std::size_t>(parse_integer(o.shard.substr(0, slash), "--shard I", 1, 1e9));
-    p.shard_k = static_cast<std::size_t>(parse_integer(o.shard.substr(slash + 1), "--shard K", 1, 1e9));
-    if (p.shard_i > p.shard_k) throw Error("--shard '" + o.shard + "': I must be between 1 and K");
-  }
+  std::tie(p.shard_i, p.shard_k) = parse_shard(o.shard);
   return p;
 }
 

@@ -2,6 +2,7 @@
 
 #include "unveil/io/config.hpp"
 #include "unveil/core/error.hpp"
+#include "unveil/io/cli_parse.hpp"
 
 namespace unveil::app {
 
@@ -47,6 +48,16 @@ ControlParams ControlOptions::resolve(std::optional<Eigen::Vector3d>* roi_from_f
   const std::string err = p.validate();
   if (!err.empty()) throw Error("bad parameter: " + err);
   return p;
+}
+
+std::pair<std::size_t, std::size_t> parse_shard(const std::string& shard) {
+  if (shard.empty()) return {1, 1};
+  const auto slash = shard.find('/');
+  if (slash == std::string::npos) throw Error("--shard '" + shard + "': must be I/K, e.g. 2/8");
+  const auto i = static_cast<std::size_t>(parse_integer(shard.substr(0, slash), "--shard I", 1, 1e9));
+  const auto k = static_cast<std::size_t>(parse_integer(shard.substr(slash + 1), "--shard K", 1, 1e9));
+  if (i > k) throw Error("--shard '" + shard + "': I must be between 1 and K");
+  return {i, k};
 }
 
 }  // namespace unveil::app

@@ -1,5 +1,8 @@
 // Small helpers shared by the subcommands: JSON of Eigen values, control-parameter options.
 #pragma once
+#include <cstddef>
+#include <string>
+#include <utility>
 #include <CLI/CLI.hpp>
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
@@ -10,6 +13,9 @@
 #include "unveil/control/types.hpp"
 
 namespace unveil::app {
+
+/// --shard I/K as (I, K), 1 <= I <= K (1, 1 when `shard` is empty); throws Error (one line) otherwise.
+std::pair<std::size_t, std::size_t> parse_shard(const std::string& shard);
 
 nlohmann::json vec_json(const Eigen::VectorXd& v);
 nlohmann::json mat_json(const Eigen::MatrixXd& m);  ///< row-major nested arrays

@@ -14,6 +14,8 @@
 #include "unveil/io/sequence.hpp"
 #include "unveil/perception/stages.hpp"
 
+#include "unveil/sim/paper_sim.hpp"
+
 namespace fs = std::filesystem;
 
 namespace unveil::app {
@@ -169,13 +171,8 @@ std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob&
 
 /// The frames [first, last) of shard I/K ("" is the whole).
 std::pair<std::size_t, std::size_t> shard_range(const std::string& shard, std::size_t n) {
-  if (shard.empty()) return {0, n};
-  const auto slash = shard.find('/');
-  if (slash == std::string::npos) throw Error("--shard '" + shard + "': must be I/K, e.g. 2/8");
-  const auto i = static_cast<std::size_t>(parse_integer(shard.substr(0, slash), "--shard I", 1, 1e9));
-  const auto k = static_cast<std::size_t>(parse_integer(shard.substr(slash + 1), "--shard K", 1, 1e9));
-  if (i > k) throw Error("--shard '" + shard + "': I must be between 1 and K");
-  return {n * (i - 1) / k, n * i / k};
+  const auto [i, k] = parse_shard(shard);
+  return unveil::shard_range(n, i, k);
 }
 
 }  // namespace
