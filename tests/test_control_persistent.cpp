@@ -275,4 +275,16 @@ TEST_CASE("the free roll about the optical axis acts only near a joint limit, an
   CHECK(sb.v_c1.head<5>() == sa.v_c1.head<5>());  // only the roll
   CHECK(a.q()(3) == Approx(q(3)).margin(1e-9));
   CHECK(b.q()(3) < q(3));  // (by little here: wrist 3 does most of a roll in this pose)
+  // A dead zone just above that roll drops it; just below keeps it unchanged.
+  const double roll = std::abs(sb.v_c1(5));
+  unveil::TwoRateLoopParams dz_over = on, dz_under = on;
+  dz_over.limit_avoid_dead_zone = 1.01 * roll;
+  dz_under.limit_avoid_dead_zone = 0.99 * roll;
+  unveil::TwoRateLoop c(arm, dz_over, q, roi_ahead(q)), d(arm, dz_under, q, roi_ahead(q));
+  const auto sc = c.step(), sd = d.step();
+  CHECK(sc.v_c1 == sa.v_c1);
+  CHECK(sd.v_c1 == sb.v_c1);
+  unveil::TwoRateLoopParams bad = on;
+  bad.limit_avoid_dead_zone = -0.1;
+  CHECK(bad.validate().find("limit_avoid_dead_zone") != std::string::npos);
 }

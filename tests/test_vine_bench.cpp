@@ -299,9 +299,33 @@ TEST_CASE("vine-bench: ceiling candidates and the best reachable view", "[vine-b
   CHECK_NOTHROW(solve_camera_ik(arm, cfg.T_world_base.inverse() * best.T_world_cam, cfg.loop.stepper));
 }
 
+TEST_CASE("vine-bench: --config sets the loop's gains and the persistent-unveil parameters", "[vine-bench]") {
+  const std::string dir = test::temp_dir();
+  test::write_text(dir + "/slow.yaml", "k_p: 1.0\n");
+  test::write_text(dir + "/fast.yaml", "persistent:\n  v_max: 0.4\n");
+  const std::string common = "vine-bench --scenes 1 --first 101 --duration 1.5 --json --quiet";
+  const auto j = [&](const std::string& args) {
+    const auto r = test::run_unveil(common + " " + args);
+    INFO(args << "\n" << r.err);
+    REQUIRE(r.exit_code == 0);
+    return nlohmann::json::parse(r.out);
+  };
+  const auto reach = j("--controller reach-only"), slow = j("--controller reach-only --config '" + dir + "/slow.yaml'");
+  CHECK_FALSE(reach.contains("config"));
+  CHECK(slow.at("config") == dir + "/slow.yaml");
+  // A fifth of eq. (3)'s gain: the camera is still far from the ROI after 1.5 s.
+  CHECK(slow.at("final_visible_mean") != reach.at("final_visible_mean"));
+  const auto pers = j(""), fast = j("--config '" + dir + "/fast.yaml'");
+  CHECK(pers.at("controller") == "persistent-unveil");
+  CHECK(fast.at("final_visible_mean") != pers.at("final_visible_mean"));  // five times the unveiling speed
+}
+
 TEST_CASE("vine-bench: bad input is a one-line error", "[vine-bench]") {
   const std::string file = test::temp_dir() + "/a_file";
   test::write_text(file, "x");
+  const std::string cfg = test::temp_dir();
+  test::write_text(cfg + "/bad_budget.yaml", "persistent:\n  budget_s: -1\n");
+  test::write_text(cfg + "/bad_key.yaml", "persistent:\n  budget: 1\n");
   const std::string busy = test::temp_dir();
   test::write_text(busy + "/keep", "x");
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -320,6 +344,9 @@ TEST_CASE("vine-bench: bad input is a one-line error", "[vine-bench]") {
       {"vine-bench --scenes 2 --duration 0.1 --out '" + file + "'", file},
       {"vine-bench --scenes 2 --duration 0.1 --out '" + busy + "'", "not empty"},
       {"vine-bench --scenes 2 --duration 0.1 --out /proc/unveil-bench", "/proc/unveil-bench"},
+      {"vine-bench --scenes 2 --duration 0.1 --config /nonexistent.yaml", "/nonexistent.yaml"},
+      {"vine-bench --scenes 2 --duration 0.1 --config '" + cfg + "/bad_budget.yaml'", "budget_s"},
+      {"vine-bench --scenes 2 --duration 0.1 --config '" + cfg + "/bad_key.yaml'", "persistent.budget"},
   };
   for (const auto& [args, needle] : cases) {
     INFO(args);

@@ -18,6 +18,7 @@
 #include "common.hpp"
 #include "registry.hpp"
 #include "unveil/io/cli_parse.hpp"
+#include "unveil/io/config.hpp"
 #include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/sim/paper_sim.hpp"
@@ -46,6 +47,7 @@ struct Options {
   std::string jobs = "1";
   std::string shard;
   std::string out;
+  std::string config;
   bool json = false, ceiling = false, no_figures = false, force = false, quiet = false;
 };
 
@@ -84,6 +86,7 @@ struct BenchPlan {
   int jobs = 1;
   sim::VineBenchParams params;
   std::size_t shard_i = 1, shard_k = 1;
+  std::string config;  ///< --config, when given
 };
 
 BenchPlan parse_plan(const Options& o) {
@@ -103,6 +106,8 @@ BenchPlan parse_plan(const Options& o) {
   p.params.duration_s = parse_number(o.duration, "--duration");
   if (!(p.params.duration_s > 0.0)) throw Error("--duration: '" + o.duration + "' must be positive [s]");
   p.params.ceiling = o.ceiling;
+  p.config = o.config;
+  if (!o.config.empty()) apply_control_yaml(o.config, p.params.control, nullptr, &p.params.persistent);
   if (const std::string e = p.params.validate(); !e.empty()) throw Error("bad parameter: " + e);
   std::tie(p.shard_i, p.shard_k) = parse_shard(o.shard);
   return p;
@@ -140,6 +145,7 @@ nlohmann::json summary_json(const BenchPlan& p, const std::vector<sim::VineBench
   j["latency_ms"] = params.latency_s ? nlohmann::json(*params.latency_s * 1000.0) : nlohmann::json("measured");
   j["duration_s"] = params.duration_s;
   j["jobs"] = p.jobs;
+  if (!p.config.empty()) j["config"] = p.config;
   j["shard"] = std::to_string(p.shard_i) + "/" + std::to_string(p.shard_k);
   j["wall_s"] = wall;
   return j;
@@ -265,6 +271,10 @@ const Registrar reg(
                      "write DIR/scenes.csv (one row per scene), DIR/visible.csv (truth visible fraction per frame), "
                      "DIR/summary.json and the figures final_visible_hist.png, visible_over_time.png (skipped with a "
                      "note without matplotlib)");
+      sub.add_option("--config", o->config,
+                     "YAML file of control parameters, as `unveil vine --config` reads it: the gains of eq. (2)-(11) "
+                     "and, under `persistent:`, the persistent-unveil additions (docs/controller.md)")
+          ->type_name("FILE");
       sub.add_flag("--json", o->json, "one JSON object on stdout instead of the table");
       sub.add_flag("--ceiling", o->ceiling,
                    "per scene, also the best full-resolution visible fraction over the candidate views: positions "

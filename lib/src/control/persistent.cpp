@@ -23,6 +23,8 @@ std::string PersistentParams::validate() const {
   if (!pos(standoff_gain)) return invalid_field("standoff_gain", standoff_gain, "finite and positive");
   if (!(std::isfinite(upright_gain) && upright_gain >= 0.0)) return invalid_field("upright_gain", upright_gain, "finite and >= 0");
   if (!(std::isfinite(limit_avoid_gain) && limit_avoid_gain >= 0.0)) return invalid_field("limit_avoid_gain", limit_avoid_gain, "finite and >= 0");
+  if (!(std::isfinite(limit_avoid_dead_zone) && limit_avoid_dead_zone >= 0.0))
+    return invalid_field("limit_avoid_dead_zone", limit_avoid_dead_zone, "finite and >= 0");
   if (!pos(clearance)) return invalid_field("clearance", clearance, "finite and positive");
   if (!(std::isfinite(clearance_zone) && clearance_zone > clearance))
     return invalid_field("clearance_zone", clearance_zone, "finite and greater than clearance");

@@ -25,6 +25,8 @@ std::string TwoRateLoopParams::validate() const {
     return invalid_field("standoff_depth", standoff_depth, "in [0, roi_radius)");
   if (!std::isfinite(limit_avoid_gain) || limit_avoid_gain < 0.0)
     return invalid_field("limit_avoid_gain", limit_avoid_gain, "finite and >= 0");
+  if (!std::isfinite(limit_avoid_dead_zone) || limit_avoid_dead_zone < 0.0)
+    return invalid_field("limit_avoid_dead_zone", limit_avoid_dead_zone, "finite and >= 0");
   if (!std::isfinite(upright_gain) || upright_gain < 0.0) return invalid_field("upright_gain", upright_gain, "finite and >= 0");
   if (!std::isfinite(standoff_gain) || standoff_gain <= 0.0)
     return invalid_field("standoff_gain", standoff_gain, "finite and positive");
@@ -80,6 +82,7 @@ double TwoRateLoop::limit_avoid_roll() const {
     if (excess > 0.0) g += 2.0 * excess / (band * band) * (off > 0.0 ? 1.0 : -1.0) * x(i);
   }
   const double w = -params_.limit_avoid_gain * g;
+  if (std::abs(w) < params_.limit_avoid_dead_zone) return 0.0;
   return std::max(-1.0, std::min(1.0, w));
 }
 

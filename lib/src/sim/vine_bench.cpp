@@ -85,6 +85,8 @@ VineLoopConfig VineBenchParams::loop_config() const {
   c.duration_s = duration_s;
   c.controller = controller;
   c.latency_s = latency_s;
+  c.loop.control = control;
+  c.persistent = persistent;
   c.threads = 1;
   c.full_truth = true;
   return c;

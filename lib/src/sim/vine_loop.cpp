@@ -352,6 +352,7 @@ TwoRateLoopParams VineRun::loop_params(const VineScene& scene, const VineLoopCon
   if (persistent) {
     lp.upright_gain = pers.upright_gain;
     lp.limit_avoid_gain = pers.limit_avoid_gain;
+    lp.limit_avoid_dead_zone = pers.limit_avoid_dead_zone;
   }
   return lp;
 }

@@ -54,6 +54,9 @@ struct TwoRateLoopParams {
   /// 1 rad of a limit), dq/dw_z = J^-1 e_6 (damped), |w_z| <= 1 rad/s.
   /// 0: off (the paper).
   double limit_avoid_gain = 0.0;
+  /// A joint-limit roll below this is not applied [rad/s]: the descent of H slows as it nears
+  /// its minimum, and a roll of a few hundredths of a rad/s would keep a holding camera turning.
+  double limit_avoid_dead_zone = 0.0;
 
   /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;

@@ -64,6 +64,10 @@ struct VineBenchParams {
   std::optional<double> latency_s = 0.05;  ///< fixed v_c2 latency [s]; nullopt: the measured pipeline time
   double duration_s = 10.0;                ///< simulated time per scene [s]
   bool ceiling = false;                    ///< also compute the ceiling per scene
+  /// The loop's control parameters (eq. (2)-(11) gains and clamps; vine_control_params()).
+  ControlParams control = vine_control_params();
+  /// The persistent-unveil additions (used by VineController::persistent only).
+  PersistentParams persistent;
   /// The thresholds of the flags.
   VineBenchThresholds thresholds;
   /// Empty when usable, else one line naming the field and the value.
