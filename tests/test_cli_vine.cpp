@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "support.hpp"
+#include "unveil/control/persistent.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/robot/stepper.hpp"
 #include "unveil/sim/recording.hpp"
@@ -93,6 +94,57 @@ TEST_CASE("replay: --shard outputs concatenate to the whole, --jobs keeps frame 
   CHECK(without_ms(jobs.out) == without_ms(whole.out));
   CHECK(test::run_unveil("replay '" + dir + "' --shard 4/3").exit_code == 1);
   CHECK(test::run_unveil("replay '" + dir + "' --shard 2").exit_code == 1);
+}
+
+TEST_CASE("replay --controller persistent-unveil: frames in order, shards concatenate, bounded v_c2", "[replay]") {
+  const std::string dir = test::temp_dir() + "/run";
+  const auto live = test::run_unveil("vine --controller persistent-unveil --duration 4 --no-figures --quiet --out '" + dir + "'");
+  INFO(live.err);
+  REQUIRE(live.exit_code == 0);
+  const auto whole = test::run_unveil("replay '" + dir + "' --controller persistent-unveil");
+  INFO(whole.err);
+  REQUIRE(whole.exit_code == 0);
+  const auto lines = test::json_lines(whole.out);
+  const Recording rec = read_recording(dir);
+  std::size_t recorded = 0;
+  for (const auto& f : rec.frames) recorded += f.file.empty() ? 0 : 1;
+  REQUIRE(lines.size() == recorded);
+  const auto paper = test::json_lines(test::run_unveil("replay '" + dir + "'").out);
+  REQUIRE(paper.size() == lines.size());
+  const PersistentParams d;
+  std::size_t differ = 0, remembered = 0;
+  for (std::size_t k = 0; k < lines.size(); ++k) {
+    const auto& j = lines[k];
+    INFO("line " << k);
+    CHECK(j.at("controller") == "persistent-unveil");
+    CHECK(j.at("frame") == paper[k].at("frame"));
+    // Bounded by construction: the search's or the hold's speed plus the clearance push.
+    CHECK(twist_of(j.at("v_c2")).head<3>().norm() <= std::max(d.v_max, d.search_speed) + d.clearance_speed + 1e-9);
+    CHECK(twist_of(j.at("u_c")) == twist_of(j.at("v_c1")) + twist_of(j.at("v_c2")));
+    differ += twist_of(j.at("v_c2")) != twist_of(paper[k].at("v_c2")) ? 1 : 0;
+    remembered = std::max(remembered, j.at("memory_voxels").get<std::size_t>());
+  }
+  CHECK(differ > lines.size() / 2);
+  CHECK(remembered > 20);
+  // A shard replays the frames before it (the memory) without printing them.
+  std::string cat;
+  for (int i = 1; i <= 3; ++i) {
+    const auto part = test::run_unveil("replay '" + dir + "' --controller persistent-unveil --shard " + std::to_string(i) + "/3");
+    REQUIRE(part.exit_code == 0);
+    cat += part.out;
+  }
+  CHECK(without_ms(cat) == without_ms(whole.out));
+  for (const auto& [args, needle] : std::vector<std::pair<std::string, std::string>>{
+           {"replay '" + dir + "' --controller persistent-unveil --jobs 2", "--jobs"},
+           {"replay '" + dir + "' --controller none", "--controller"},
+           {"replay '" + dir + "' --config x.yaml", "summary.json"},
+           {"replay '" + dir + "' --controller persistent-unveil --config /nonexistent.yaml", "/nonexistent.yaml"},
+           {"replay '" + test::source_path("tests/fixtures") + "' --controller persistent-unveil", "unveil vine --out"}}) {
+    INFO(args);
+    const auto r = test::run_unveil(args);
+    CHECK(r.exit_code != 0);
+    CHECK(r.err.find(needle) != std::string::npos);
+  }
 }
 
 TEST_CASE("replay: a corrupt and a missing frame are reported by name and skipped", "[replay]") {

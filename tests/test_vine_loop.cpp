@@ -120,6 +120,52 @@ TEST_CASE("vine loop: reach-only moves on v_c1 alone", "[vine]") {
   CHECK(s.final_distance_m < s.start_distance_m - 0.3);
 }
 
+TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the live persistent-unveil v_c2", "[vine]") {
+  // The live loop's frames, poses and persistent-unveil steps, copied as they come.
+  struct Copy : VineLoopObserver {
+    struct F {
+      Cloud frame;
+      PipelineResult pipeline;
+      Eigen::Isometry3d T_world_cam;
+      double t = 0.0;
+      long index = 0;
+      Twist v_c2;
+      std::size_t memory = 0;
+    };
+    std::vector<F> frames;
+    void on_frame(const FrameRecord& f) override {
+      REQUIRE(f.persistent != nullptr);
+      frames.push_back(F{*f.frame, *f.pipeline, f.T_world_cam, f.t_capture, f.index, f.persistent->v_c2, f.persistent->memory_size});
+    }
+  } live;
+  VineLoopConfig cfg;
+  cfg.duration_s = 4.0;  // past the first detection (0.6 s) and into the hold (3 s later)
+  cfg.controller = VineController::persistent;
+  cfg.latency_s = 0.05;
+  cfg.full_truth = false;
+  const VineScene scene = default_scene();
+  (void)run_vine_loop(scene, cfg, &live);
+  REQUIRE(live.frames.size() > 50);
+  PersistentFrames replay(cfg.persistent, cfg.loop.control.d_c, scene.roi_center_world(), scene.roi_radius, cfg.ooi_range_m,
+                          cfg.render.intrinsics, cfg.every);
+  std::size_t moving = 0, remembered = 0;
+  for (const auto& f : live.frames) {
+    const PersistentStep ps = replay.step(f.pipeline, f.frame, f.T_world_cam, f.t, f.index);
+    INFO("frame " << f.index);
+    CHECK(ps.v_c2 == f.v_c2);
+    CHECK(ps.memory_size == f.memory);
+    moving += f.v_c2.norm() > 1e-3 ? 1 : 0;
+    remembered = std::max(remembered, f.memory);
+  }
+  CHECK(moving > 10);       // v_c2 is not zero throughout: the comparison means something
+  CHECK(remembered > 20);   // nor is the memory empty
+  // A controller that has not seen the frames before gives another v_c2 on the last one.
+  PersistentFrames fresh(cfg.persistent, cfg.loop.control.d_c, scene.roi_center_world(), scene.roi_radius, cfg.ooi_range_m,
+                         cfg.render.intrinsics, cfg.every);
+  const auto& last = live.frames.back();
+  CHECK(fresh.step(last.pipeline, last.frame, last.T_world_cam, last.t, last.index).memory_size < last.memory);
+}
+
 TEST_CASE("vine loop: the camera IK reproduces the approach start inside the limits", "[vine]") {
   const Ur5e arm;
   const StepperParams limits;

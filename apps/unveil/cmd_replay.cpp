@@ -26,6 +26,7 @@
 #include "replay_lines.hpp"
 #include "unveil/control/roi.hpp"
 #include "unveil/io/cli_parse.hpp"
+#include "unveil/io/config.hpp"
 #include "unveil/core/error.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/sim/paper_sim.hpp"
@@ -43,6 +44,8 @@ struct Options {
   std::string shard;
   int threads = 0;
   bool clamps = false;
+  std::string controller = "paper";  ///< paper, or persistent-unveil (frames in order, with its memory)
+  bool input_options_but_config_given = false;
   ReplayInputOptions input;  ///< PCD directories and bags (replay_inputs.hpp)
   bool input_options_given = false;
 };
@@ -64,14 +67,15 @@ std::vector<const sim::FrameRow*> shard_frames(const sim::Recording& rec, std::s
 }
 
 /// Notes on stderr for a run that did not finish, or that ran another controller.
-void note_recording(const std::string& dir, const sim::Recording& rec) {
+void note_recording(const std::string& dir, const sim::Recording& rec, const std::string& controller) {
   if (!rec.complete || rec.torn_lines > 0)
     std::cerr << "unveil replay: " << dir << ": the run did not finish (" << rec.frames.size()
               << " frames recorded" << (rec.torn_lines > 0 ? ", a cut-short last line dropped" : "")
               << "); processing what is there" << std::endl;
-  if (rec.setup.controller != "paper")
-    std::cerr << "unveil replay: " << dir << ": recorded with the " << rec.setup.controller
-              << " controller; replay evaluates the paper's law, eq. (1)-(11), on its frames" << std::endl;
+  if (rec.setup.controller != controller)
+    std::cerr << "unveil replay: " << dir << ": recorded with the " << rec.setup.controller << " controller; replay evaluates "
+              << (controller == "paper" ? std::string("the paper's law, eq. (1)-(11),") : controller) << " on its frames"
+              << std::endl;
 }
 
 /// The share of v_c2 the clamps carry (--clamps), added to the frame's JSON.
@@ -88,18 +92,35 @@ void add_clamps(nlohmann::json& j, const sim::PipelineResult& pr, const ControlP
   j["clamp_either_pairs"] = c.either_clamped;
 }
 
+/// A recorded frame read and through the pipeline, with the camera pose at its capture time.
+struct LoadedFrame {
+  PcdCloud pcd;
+  sim::PipelineResult pipeline;
+  Eigen::Isometry3d T_world_cam = Eigen::Isometry3d::Identity();
+  bool pose_from_joints = false;  ///< joints.csv (else the pose logged in frames.csv)
+};
+/// Throws Error naming the file when it is missing or unreadable.
+LoadedFrame load_frame(const Options& o, const sim::Recording& rec, const sim::VinePipelineParams& pp, const sim::FrameRow& f) {
+  const std::string path = (fs::path(o.dir) / f.file).string();
+  if (!fs::exists(path)) throw Error(path + ": missing");
+  LoadedFrame lf;
+  lf.pcd = read_pcd(path);
+  lf.pipeline = sim::run_vine_pipeline(lf.pcd.cloud, pp);
+  // The pose at the capture time: joints.csv, else the pose logged with the frame.
+  const std::optional<Eigen::Isometry3d> T = sim::pose_at(rec.joints, f.t_capture);
+  lf.pose_from_joints = T.has_value();
+  lf.T_world_cam = T ? *T : sim::pose_of(f.p_world_cam, f.q_world_cam);
+  return lf;
+}
+
 /// One recorded frame: the pipeline, the pose at its capture time, v_c1, v_c2, u_c as a JSON line.
 Outcome process_frame(const Options& o, const sim::Recording& rec, const sim::VinePipelineParams& pp,
                       const ReplayLineKeys& line_keys, const sim::FrameRow& f) {
   Outcome out;
-  const std::string path = (fs::path(o.dir) / f.file).string();
   try {
-    if (!fs::exists(path)) throw Error(path + ": missing");
-    const PcdCloud pc = read_pcd(path);
-    const sim::PipelineResult pr = sim::run_vine_pipeline(pc.cloud, pp);
-    // The pose at the capture time: joints.csv, else the pose logged with the frame.
-    const std::optional<Eigen::Isometry3d> T = sim::pose_at(rec.joints, f.t_capture);
-    const Eigen::Isometry3d T_world_cam = T ? *T : sim::pose_of(f.p_world_cam, f.q_world_cam);
+    const LoadedFrame lf = load_frame(o, rec, pp, f);
+    const sim::PipelineResult& pr = lf.pipeline;
+    const Eigen::Isometry3d& T_world_cam = lf.T_world_cam;
     const Eigen::Vector3d p_cam_roi = T_world_cam.inverse() * rec.setup.roi_center_world;
     const Twist v_c1 = roi_velocity(p_cam_roi, rec.setup.control);  // eq. (3)
     nlohmann::json j;
@@ -115,7 +136,7 @@ Outcome process_frame(const Options& o, const sim::Recording& rec, const sim::Vi
     j["r_hat_clamped"] = pr.v2.r_hat_clamped;
     j["lever_clamped"] = pr.v2.lever_clamped;
     j["ms"] = pr.ms;
-    j["pose_from"] = T ? "joints.csv" : "frames.csv";
+    j["pose_from"] = lf.pose_from_joints ? "joints.csv" : "frames.csv";
     line_keys.put(j, f);
     if (o.clamps) add_clamps(j, pr, rec.setup.control);
     out.ok = true;
@@ -163,14 +184,85 @@ void in_order(std::size_t count, int jobs, Process&& process, Emit&& emit) {
   for (auto& t : pool) t.join();
 }
 
+/// --controller persistent-unveil: every written frame in capture order through the pipeline and
+/// the controller, whose memory, obstacle map, patience and search are built from the frames
+/// before; the lines of the shard's frames on stdout. Returns the exit code.
+int run_persistent(const Options& o, const sim::Recording& rec, const sim::VinePipelineParams& pp, std::size_t shard_i,
+                   std::size_t shard_k) {
+  PersistentParams params;  // --config: its `persistent:` section (the gains are the recording's)
+  if (!o.input.control.config.empty()) {
+    ControlParams unused = rec.setup.control;
+    apply_control_yaml(o.input.control.config, unused, nullptr, &params);
+  }
+  if (const std::string e = params.validate(); !e.empty()) throw Error("bad parameter: persistent." + e);
+  if (rec.setup.frame_every > 1)
+    std::cerr << "unveil replay: " << o.dir << ": every " << rec.setup.frame_every
+              << "-th frame was written; the controller's memory is built from those only" << std::endl;
+  const sim::Intrinsics full;  // the D435 of the vine loop (render/realsense.hpp)
+  sim::PersistentFrames ctl(params, rec.setup.control.d_c, rec.setup.roi_center_world, rec.setup.control.roi_radius,
+                            rec.setup.ooi_range_m, full, rec.setup.every);
+  std::vector<const sim::FrameRow*> all = shard_frames(rec, 1, 1);
+  const auto [first, last] = unveil::shard_range(all.size(), shard_i, shard_k);
+  const ReplayLineKeys line_keys(rec);
+  int failed = 0;
+  for (std::size_t k = 0; k < last; ++k) {
+    const sim::FrameRow& f = *all[k];
+    try {
+      const LoadedFrame lf = load_frame(o, rec, pp, f);
+      const sim::PipelineResult& pr = lf.pipeline;
+      const Eigen::Isometry3d& T_world_cam = lf.T_world_cam;
+      const PersistentStep ps = ctl.step(pr, lf.pcd.cloud, T_world_cam, f.t_capture, f.index);
+      if (k < first) continue;  // the frames before the shard build the memory only
+      const Twist v_c1 = roi_velocity(T_world_cam.inverse() * rec.setup.roi_center_world, rec.setup.control);
+      nlohmann::json j;
+      j["frame"] = f.index;
+      j["file"] = f.file;
+      j["t"] = f.t_capture;
+      j["controller"] = "persistent-unveil";
+      j["v_c1"] = vec_json(v_c1);
+      j["v_c2"] = vec_json(ps.v_c2);
+      j["u_c"] = vec_json(v_c1 + ps.v_c2);  // eq. (1)
+      j["n"] = pr.v2.n;
+      j["m"] = pr.v2.m;
+      j["memory_voxels"] = ps.memory_size;
+      j["field_norm"] = ps.field.mean_push.norm();
+      j["nearest_obstacle_m"] = ps.nearest_obstacle;
+      j["searching"] = ps.searching;
+      j["holding"] = ps.holding;
+      j["ms"] = pr.ms;
+      j["pose_from"] = lf.pose_from_joints ? "joints.csv" : "frames.csv";
+      line_keys.put(j, f);
+      std::cout << j.dump() << '\n' << std::flush;
+    } catch (const std::exception& e) {
+      ++failed;
+      std::cerr << "unveil replay: " << f.file << ": " << e.what() << " (skipped)" << std::endl;
+    }
+  }
+  if (failed > 0) {
+    std::cerr << "unveil replay: " << failed << " frames failed" << std::endl;
+    return 1;
+  }
+  return 0;
+}
+
 int run(const Options& o) {
-  if (!is_vine_recording(o.dir)) return run_replay_input(o.dir, o.input, o.jobs, o.shard, o.threads);
-  if (o.input_options_given) throw Error(o.dir + ": a recording of unveil vine --out takes its ROI and parameters from summary.json");
+  const bool persistent = o.controller == "persistent-unveil";
+  if (!persistent && o.controller != "paper")
+    throw Error("--controller: '" + o.controller + "' must be paper or persistent-unveil");
+  if (!is_vine_recording(o.dir)) {
+    if (persistent)
+      throw Error(o.dir + ": --controller persistent-unveil replays recordings of unveil vine --out (it needs the "
+                  "arm's camera pose and the ROI of every frame)");
+    return run_replay_input(o.dir, o.input, o.jobs, o.shard, o.threads);
+  }
+  if (persistent ? o.input_options_but_config_given : o.input_options_given)
+    throw Error(o.dir + ": a recording of unveil vine --out takes its ROI and parameters from summary.json" +
+                (persistent ? std::string(" (--config: the persistent-unveil parameters only)") : std::string()));
   const int jobs = static_cast<int>(parse_count(o.jobs, "--jobs", 1));
   if (o.threads < 0) throw Error("--threads = " + std::to_string(o.threads) + ": must be >= 0 (0: all)");
   const auto [shard_i, shard_k] = parse_shard(o.shard);
   const sim::Recording rec = sim::read_recording(o.dir);
-  note_recording(o.dir, rec);
+  note_recording(o.dir, rec, o.controller);
   const std::vector<const sim::FrameRow*> frames = shard_frames(rec, shard_i, shard_k);
 
   sim::VinePipelineParams pp;
@@ -178,6 +270,11 @@ int run(const Options& o) {
   pp.ooi_range_m = rec.setup.ooi_range_m;
   pp.control = rec.setup.control;
   pp.threads = jobs > 1 ? 1 : o.threads;
+  if (persistent) {
+    if (jobs > 1) throw Error("--jobs: persistent-unveil takes the frames in order (each builds on the ones before); use --shard");
+    if (o.clamps) throw Error("--clamps: only with --controller paper");
+    return run_persistent(o, rec, pp, shard_i, shard_k);
+  }
   const ReplayLineKeys line_keys(rec);
 
   int failed = 0;
@@ -209,11 +306,18 @@ const Registrar reg("replay",
                                      "I/K: process only the I-th (1..K) of K contiguous blocks of frames; the K outputs "
                                      "concatenate to the whole");
                       sub.add_option("--threads", o->threads, "pipeline threads with --jobs 1 (0: all)");
+                      sub.add_option("--controller", o->controller,
+                                     "paper (eq. (1)-(11) on each frame alone; default) or persistent-unveil (its v_c2 "
+                                     "with the memory, obstacle map, patience and search built from the frames before, "
+                                     "in order; recordings of unveil vine --out only; a shard replays the frames before "
+                                     "it without printing them; --config FILE sets its parameters from the file's "
+                                     "`persistent:` section)");
                       sub.add_flag("--clamps", o->clamps,
                                    "add the share of v_c2 carried by the r_hat_min / lever_min clamps (slow: every pair)");
                       add_replay_input_options(sub, o->input);
                       return [o, &sub] {
                         o->input_options_given = o->input.any_given(sub);
+                        o->input_options_but_config_given = o->input.any_but_config_given(sub);
                         return run(*o);
                       };
                     });

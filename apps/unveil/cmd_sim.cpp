@@ -60,7 +60,7 @@ nlohmann::json vec3(const Eigen::Vector3d& v) { return nlohmann::json::array({v.
 /// The figure script: $UNVEIL_SIM_FIGURES, else apps/plots/sim_figures.py next to this source.
 std::string figure_script() {
   if (const char* env = std::getenv("UNVEIL_SIM_FIGURES")) return env;
-  return (fs::path(__FILE__).parent_path().parent_path() / "plots" / "sim_figures.py").string();
+  return (fs::path(UNVEIL_PLOTS_DIR) / "sim_figures.py").string();
 }
 
 /// A Python 3 with matplotlib: $UNVEIL_PYTHON, else python3 on PATH, else /usr/bin/python3.

@@ -75,7 +75,7 @@ ControlParams resolve_vine_control(const ControlOptions& c, PersistentParams* pe
 
 std::string figure_script() {
   if (const char* env = std::getenv("UNVEIL_VINE_FIGURES")) return env;
-  return (fs::path(__FILE__).parent_path().parent_path() / "plots" / "vine_figures.py").string();
+  return (fs::path(UNVEIL_PLOTS_DIR) / "vine_figures.py").string();
 }
 
 nlohmann::json summary_out(const sim::VineSummary& s) {

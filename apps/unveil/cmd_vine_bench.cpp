@@ -53,7 +53,7 @@ struct Options {
 
 std::string figure_script() {
   if (const char* env = std::getenv("UNVEIL_VINE_BENCH_FIGURES")) return env;
-  return (fs::path(__FILE__).parent_path().parent_path() / "plots" / "vine_bench_figures.py").string();
+  return (fs::path(UNVEIL_PLOTS_DIR) / "vine_bench_figures.py").string();
 }
 
 std::string fmt_ms(double seconds) {

@@ -21,6 +21,8 @@ struct ReplayInputOptions {
   ControlOptions control;
   /// Whether any option that only these inputs take was given (a vine recording refuses them).
   bool any_given(const CLI::App& sub) const;
+  /// Whether one of them other than --config was given.
+  bool any_but_config_given(const CLI::App& sub) const;
 };
 
 /// Declares --roi --roi-world --poses --topic --world-frame --every --hue --sat --val --ooi-range

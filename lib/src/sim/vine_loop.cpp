@@ -245,6 +245,27 @@ DepthView depth_view(const Cloud& frame, const Intrinsics& full, int every) {
 }
 }  // namespace
 
+PersistentFrames::PersistentFrames(const PersistentParams& params, double d_c, const Eigen::Vector3d& p_world_roi,
+                                   double roi_radius, double ooi_range_m, const Intrinsics& full, int every)
+    : params_(params),
+      d_c_(d_c),
+      p_world_roi_(p_world_roi),
+      roi_radius_(roi_radius),
+      ooi_range_m_(ooi_range_m),
+      full_(full),
+      every_(every),
+      samples_per_sr_(full.fx * full.fy / every),
+      state_(params) {
+  if (every < 1) throw Error("persistent-unveil: every = " + std::to_string(every) + ": must be at least 1");
+}
+
+PersistentStep PersistentFrames::step(const PipelineResult& pipeline, const Cloud& frame, const Eigen::Isometry3d& T_world_cam,
+                                      double t, long frame_index) {
+  const DepthView dv = depth_view(frame, full_, every_);
+  return persistent_v_c2(pipeline.ooi, pipeline.obstacles, T_world_cam, p_world_roi_, roi_radius_, ooi_range_m_, t,
+                         frame_index, dv.width > 0 ? &dv : nullptr, d_c_, samples_per_sr_, params_, state_);
+}
+
 namespace {
 std::size_t count_valid(const Points& pts) {
   std::size_t n = 0;
@@ -307,10 +328,8 @@ class VineRun {
   const Eigen::Vector3d p_world_roi_;
   const JointVector q0_;
   const TwoRateLoopParams lp_;
-  const bool persistent_;
-  const PersistentParams& pers_;
-  PersistentState pstate_;
-  const double samples_per_sr_;  // samples per steradian of the undersampled frame
+  std::optional<PersistentFrames> persistent_;
+  PersistentStep last_persistent_;  // the persistent-unveil step of the latest frame
   TwoRateLoop loop_;
   const ControlParams& control_;
   const StepperParams& sp_;
@@ -379,10 +398,6 @@ VineRun::VineRun(const VineScene& scene, const VineLoopConfig& config, VineLoopO
       p_world_roi_(scene.roi_center_world()),
       q0_(start_joints(arm_, scene, config)),
       lp_(loop_params(scene, config)),
-      persistent_(config.controller == VineController::persistent),
-      pers_(config.persistent),
-      pstate_(config.persistent),
-      samples_per_sr_(config.render.intrinsics.fx * config.render.intrinsics.fy / config.every),
       loop_(arm_, lp_, q0_, config.T_world_base.inverse() * p_world_roi_, 0.0),
       control_(lp_.control),
       sp_(lp_.stepper),
@@ -394,6 +409,9 @@ VineRun::VineRun(const VineScene& scene, const VineLoopConfig& config, VineLoopO
       dist_(static_cast<std::size_t>(cycles_) + 1),
       theta_(dist_.size()) {
   if (config.full_truth) truth_cam_.emplace(scene, config.render);
+  if (config.controller == VineController::persistent)
+    persistent_.emplace(config.persistent, lp_.control.d_c, p_world_roi_, scene.roi_radius, config.ooi_range_m,
+                        config.render.intrinsics, config.every);
   if (config.controller == VineController::move_to_see) mts_cam_.emplace(scene, camera_params(config));
   pp_.every = 1;  // the loop hands the pipeline the undersampled frame (and times the undersampling)
   pp_.ooi_range_m = config.ooi_range_m;
@@ -481,10 +499,8 @@ void VineRun::submit_frame_v_c2(double t, double latency, const Eigen::Isometry3
   sum_.max_raw_v_c2_angular = std::max(sum_.max_raw_v_c2_angular, latest_.v2.v_c2.tail<3>().norm());
   if (config_.controller == VineController::paper && config_.rate == V2Rate::paper) loop_.submit_v_c2(v2, t, t + latency);
   if (persistent_) {
-    const DepthView dv = depth_view(undersampled_, config_.render.intrinsics, config_.every);
-    const PersistentStep ps = persistent_v_c2(latest_.ooi, latest_.obstacles, T_world_cam, p_world_roi_, scene_.roi_radius,
-                                              config_.ooi_range_m, t, frame_index_, dv.width > 0 ? &dv : nullptr,
-                                              control_.d_c, samples_per_sr_, pers_, pstate_);
+    last_persistent_ = persistent_->step(latest_, undersampled_, T_world_cam, t, frame_index_);
+    const PersistentStep& ps = last_persistent_;
     sum_.search_frames += ps.searching ? 1 : 0;
     loop_.submit_v_c2(ps.v_c2, t, t + latency);
     sum_.hold_frames += ps.holding ? 1 : 0;
@@ -517,6 +533,7 @@ void VineRun::record_frame(double t, double latency, const Eigen::Isometry3d& T_
   fr.T_world_cam = T_world_cam;
   fr.frame = &undersampled_;
   fr.pipeline = &latest_;
+  fr.persistent = persistent_ ? &last_persistent_ : nullptr;
   fr.truth = f.truth;
   fr.render_ms = f.ms;
   observer_->on_frame(fr);

@@ -121,6 +121,32 @@ using unveil::vine_control_params;
 using unveil::vine_loop_params;
 
 
+/// The persistent-unveil controller frame by frame, as the live loop runs it (and `unveil replay
+/// --controller persistent-unveil` on a recording): its state (the OOI memory, the obstacle map,
+/// the patience and the search) is built from the frames before, in capture order.
+class PersistentFrames {
+ public:
+  /// `full`: the camera's full-resolution intrinsics; `every`: the column undersampling of the
+  /// frames (column j is pixel u = every j; rows are kept); `roi_radius`: the scene's r.
+  PersistentFrames(const PersistentParams& params, double d_c, const Eigen::Vector3d& p_world_roi, double roi_radius,
+                   double ooi_range_m, const Intrinsics& full, int every);
+  /// v_c2 of one frame: its pipeline result (the classified points), the undersampled frame itself
+  /// (organized: its depth image is the memory's free-space test), the camera pose and time at
+  /// capture, and the frame number.
+  PersistentStep step(const PipelineResult& pipeline, const Cloud& frame, const Eigen::Isometry3d& T_world_cam, double t,
+                      long frame_index);
+
+ private:
+  PersistentParams params_;
+  double d_c_;
+  Eigen::Vector3d p_world_roi_;
+  double roi_radius_, ooi_range_m_;
+  Intrinsics full_;
+  int every_;
+  double samples_per_sr_;  // samples per steradian of the undersampled frame
+  PersistentState state_;
+};
+
 /// The closed loop of Section VI on the virtual rig: rates, controller, camera and arm set-up.
 struct VineLoopConfig {
   double duration_s = 10.0;   ///< simulated time [s]
@@ -210,6 +236,8 @@ struct FrameRecord {
   const Cloud* frame = nullptr;  ///< the undersampled frame (organized, camera frame, rgb, truth label)
   /// What the pipeline made of the frame (v_c2 and the classified points).
   const PipelineResult* pipeline = nullptr;
+  /// The persistent-unveil controller's step on the frame (its v_c2; null for the other controllers).
+  const PersistentStep* persistent = nullptr;
   GroundTruth truth;        ///< on the rendered pixels
   /// Time the virtual camera took to render the frame [ms].
   double render_ms = 0.0;
