@@ -135,6 +135,25 @@ TEST_CASE("occlusion field: zero when the neighbourhood is clear, pushes away fr
     const auto c = unveil::occlusion_field(twice, coarse, d_c, sps(z, h), p);
     CHECK((c.mean_push - a.mean_push).norm() < 1e-12);
   }
+  SECTION("mean_over_pushed averages over the pushed OOI points only") {
+    // A leaf near the lower end of the segment: only the lowest rays have it inside their kernel.
+    const Points leaf = plate(-0.2, -0.005, -0.2, -0.03, 0.3, 0.002);
+    const auto all = unveil::occlusion_field(ooi, leaf, d_c, sps(0.3, 0.002), p);
+    PersistentParams q = p;
+    q.mean_over_pushed = true;
+    const auto pushed = unveil::occlusion_field(ooi, leaf, d_c, sps(0.3, 0.002), q);
+    REQUIRE(all.mean_push.norm() > 0.0);
+    // Count the pushed points: the field of each point alone is non-zero.
+    std::size_t k = 0;
+    for (const auto& p_i : ooi) k += unveil::occlusion_field({p_i}, leaf, d_c, sps(0.3, 0.002), p).pairs > 0 ? 1 : 0;
+    REQUIRE(k > 0);
+    REQUIRE(k < ooi.size());
+    CHECK((pushed.mean_push - all.mean_push * (static_cast<double>(ooi.size()) / static_cast<double>(k))).norm() <
+          1e-12 * all.mean_push.norm());
+    // and nothing pushed: zero either way
+    const Points far = plate(0.05, 0.2, -0.2, 0.2, 0.3, 0.004);
+    CHECK(unveil::occlusion_field(ooi, far, d_c, sps(0.3, 0.004), q).mean_push.norm() == 0.0);
+  }
   SECTION("a straight edge through the ray gives the closed form 1 + 4 d_c/kernel + 6 (d_c/kernel)^2") {
     const double z = 0.3, h = 0.0005;
     Points one = {V3(0, 0, 0.5)};

@@ -164,9 +164,11 @@ OcclusionField occlusion_field(const Points& ooi, const Points& obstacles, doubl
     obs.push_back(p);
   }
   Eigen::Vector3d total = Eigen::Vector3d::Zero();
+  std::size_t pushed = 0;  // OOI points with an obstacle inside their kernel
   for (const Eigen::Vector3d& p_i : ooi) {
     if (!is_valid_point(p_i)) continue;
     ++f.n;
+    const std::size_t pairs_before = f.pairs;
     const double len = p_i.norm();
     const Eigen::Vector3d d = p_i / len;
     const double s_max = len - params.neighbour;
@@ -189,8 +191,10 @@ OcclusionField occlusion_field(const Points& ooi, const Points& obstacles, doubl
     }
     total += norm * a;
     f.occluded += hidden ? 1 : 0;
+    pushed += f.pairs > pairs_before ? 1 : 0;
   }
-  if (f.n > 0) f.mean_push = total / static_cast<double>(f.n);
+  const std::size_t over = params.mean_over_pushed ? pushed : f.n;
+  if (over > 0) f.mean_push = total / static_cast<double>(over);
   return f;
 }
 

@@ -54,9 +54,10 @@ PersistentParams paper_persistent_params() {
   PersistentParams p;
   p.kernel = 0.3;
   p.neighbour = 0.1;
-  p.v_max = 0.3;
+  p.v_max = 1.2;
   p.dead_zone = 0.0;
   p.memory_voxel = 0.01;  // below the samples' spacing: one sample per voxel
+  p.mean_over_pushed = true;
   return p;
 }
 

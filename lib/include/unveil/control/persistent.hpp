@@ -55,6 +55,9 @@ struct PersistentParams {
   double neighbour = 0.02;         ///< obstacles within this depth of p_i along its ray are its neighbours, not occluders [m]
   double v_max = 0.08;             ///< speed of the unveiling motion for a fully occluded stalk edge [m/s]
   double dead_zone = 0.02;         ///< |field| below this is taken as unveiled (no motion)
+  /// Average a_i over the OOI points that an obstacle pushes (a_i != 0) instead of over all of
+  /// them: the push does not fade as most of the OOI clears while a few points stay hidden.
+  bool mean_over_pushed = false;
   // 3. Stand-off and clearance.
   /// Use addition 3 (false: v_c1 of eq. (3) alone, no clearance push).
   bool standoff = true;
