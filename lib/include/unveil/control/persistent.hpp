@@ -72,7 +72,7 @@ struct PersistentParams {
   // 4. Patience.
   /// Use addition 4.
   bool patience = true;
-  double budget_s = 3.0;           ///< unveiling time from the first detection before the hold [s]
+  double budget_s = 4.0;           ///< unveiling time from the first detection before the hold [s]
   double hold_gain = 2.5;          ///< [1/s] towards the best view during the hold
   // 5. Search along the ROI sphere.
   /// Use addition 5.
