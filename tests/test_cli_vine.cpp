@@ -34,12 +34,19 @@ double rel_diff(const Twist& a, const Twist& b) {
 // Replay output without the wall-time field, which differs between runs.
 std::string without_ms(const std::string& out) { return test::json_lines_without(out, "ms"); }
 
+// Frames of a recording whose PCD was written (the ones replay processes).
+std::size_t written_frames(const Recording& rec) {
+  std::size_t n = 0;
+  for (const auto& f : rec.frames) n += f.file.empty() ? 0 : 1;
+  return n;
+}
+
 // Every replayed frame against the live loop's own log: v_c2 from frames.csv, v_c1 from twists.csv.
 void check_replay_matches(const std::string& dir, const std::string& replay_out) {
   const Recording rec = read_recording(dir);
   const auto lines = test::json_lines(replay_out);
-  std::size_t recorded = 0, with_ooi = 0;
-  for (const auto& f : rec.frames) recorded += f.file.empty() ? 0 : 1;
+  const std::size_t recorded = written_frames(rec);
+  std::size_t with_ooi = 0;
   REQUIRE(lines.size() == recorded);
   std::size_t k = 0;
   for (const auto& f : rec.frames) {
@@ -105,10 +112,7 @@ TEST_CASE("replay --controller persistent-unveil: frames in order, shards concat
   INFO(whole.err);
   REQUIRE(whole.exit_code == 0);
   const auto lines = test::json_lines(whole.out);
-  const Recording rec = read_recording(dir);
-  std::size_t recorded = 0;
-  for (const auto& f : rec.frames) recorded += f.file.empty() ? 0 : 1;
-  REQUIRE(lines.size() == recorded);
+  REQUIRE(lines.size() == written_frames(read_recording(dir)));
   const auto paper = test::json_lines(test::run_unveil("replay '" + dir + "'").out);
   REQUIRE(paper.size() == lines.size());
   const PersistentParams d;

@@ -113,6 +113,27 @@ LoadedFrame load_frame(const Options& o, const sim::Recording& rec, const sim::V
   return lf;
 }
 
+/// The keys of every controller's line for a frame: its number, file and time, v_c1 of eq. (3) at
+/// its pose, the controller's v_c2 and u_c = v_c1 + v_c2 of eq. (1), the pipeline's counts and
+/// time, where the pose came from, and the keys that make the lines mergeable.
+nlohmann::json frame_line(const sim::Recording& rec, const ReplayLineKeys& line_keys, const sim::FrameRow& f,
+                          const LoadedFrame& lf, const Twist& v_c2) {
+  const Twist v_c1 = roi_velocity(lf.T_world_cam.inverse() * rec.setup.roi_center_world, rec.setup.control);
+  nlohmann::json j;
+  j["frame"] = f.index;
+  j["file"] = f.file;
+  j["t"] = f.t_capture;
+  j["v_c1"] = vec_json(v_c1);
+  j["v_c2"] = vec_json(v_c2);
+  j["u_c"] = vec_json(v_c1 + v_c2);
+  j["n"] = lf.pipeline.v2.n;
+  j["m"] = lf.pipeline.v2.m;
+  j["ms"] = lf.pipeline.ms;
+  j["pose_from"] = lf.pose_from_joints ? "joints.csv" : "frames.csv";
+  line_keys.put(j, f);
+  return j;
+}
+
 /// One recorded frame: the pipeline, the pose at its capture time, v_c1, v_c2, u_c as a JSON line.
 Outcome process_frame(const Options& o, const sim::Recording& rec, const sim::VinePipelineParams& pp,
                       const ReplayLineKeys& line_keys, const sim::FrameRow& f) {
@@ -120,24 +141,10 @@ Outcome process_frame(const Options& o, const sim::Recording& rec, const sim::Vi
   try {
     const LoadedFrame lf = load_frame(o, rec, pp, f);
     const sim::PipelineResult& pr = lf.pipeline;
-    const Eigen::Isometry3d& T_world_cam = lf.T_world_cam;
-    const Eigen::Vector3d p_cam_roi = T_world_cam.inverse() * rec.setup.roi_center_world;
-    const Twist v_c1 = roi_velocity(p_cam_roi, rec.setup.control);  // eq. (3)
-    nlohmann::json j;
-    j["frame"] = f.index;
-    j["file"] = f.file;
-    j["t"] = f.t_capture;
-    j["v_c1"] = vec_json(v_c1);
-    j["v_c2"] = vec_json(pr.v2.v_c2);
-    j["u_c"] = vec_json(v_c1 + pr.v2.v_c2);  // eq. (1)
-    j["n"] = pr.v2.n;
-    j["m"] = pr.v2.m;
+    nlohmann::json j = frame_line(rec, line_keys, f, lf, pr.v2.v_c2);
     j["pairs"] = pr.v2.pairs;
     j["r_hat_clamped"] = pr.v2.r_hat_clamped;
     j["lever_clamped"] = pr.v2.lever_clamped;
-    j["ms"] = pr.ms;
-    j["pose_from"] = lf.pose_from_joints ? "joints.csv" : "frames.csv";
-    line_keys.put(j, f);
     if (o.clamps) add_clamps(j, pr, rec.setup.control);
     out.ok = true;
     out.line = j.dump();
@@ -209,29 +216,15 @@ int run_persistent(const Options& o, const sim::Recording& rec, const sim::VineP
     const sim::FrameRow& f = *all[k];
     try {
       const LoadedFrame lf = load_frame(o, rec, pp, f);
-      const sim::PipelineResult& pr = lf.pipeline;
-      const Eigen::Isometry3d& T_world_cam = lf.T_world_cam;
-      const PersistentStep ps = ctl.step(pr, lf.pcd.cloud, T_world_cam, f.t_capture, f.index);
+      const PersistentStep ps = ctl.step(lf.pipeline, lf.pcd.cloud, lf.T_world_cam, f.t_capture, f.index);
       if (k < first) continue;  // the frames before the shard build the memory only
-      const Twist v_c1 = roi_velocity(T_world_cam.inverse() * rec.setup.roi_center_world, rec.setup.control);
-      nlohmann::json j;
-      j["frame"] = f.index;
-      j["file"] = f.file;
-      j["t"] = f.t_capture;
+      nlohmann::json j = frame_line(rec, line_keys, f, lf, ps.v_c2);
       j["controller"] = "persistent-unveil";
-      j["v_c1"] = vec_json(v_c1);
-      j["v_c2"] = vec_json(ps.v_c2);
-      j["u_c"] = vec_json(v_c1 + ps.v_c2);  // eq. (1)
-      j["n"] = pr.v2.n;
-      j["m"] = pr.v2.m;
       j["memory_voxels"] = ps.memory_size;
       j["field_norm"] = ps.field.mean_push.norm();
       j["nearest_obstacle_m"] = ps.nearest_obstacle;
       j["searching"] = ps.searching;
       j["holding"] = ps.holding;
-      j["ms"] = pr.ms;
-      j["pose_from"] = lf.pose_from_joints ? "joints.csv" : "frames.csv";
-      line_keys.put(j, f);
       std::cout << j.dump() << '\n' << std::flush;
     } catch (const std::exception& e) {
       ++failed;
@@ -261,20 +254,19 @@ int run(const Options& o) {
   const int jobs = static_cast<int>(parse_count(o.jobs, "--jobs", 1));
   if (o.threads < 0) throw Error("--threads = " + std::to_string(o.threads) + ": must be >= 0 (0: all)");
   const auto [shard_i, shard_k] = parse_shard(o.shard);
+  if (persistent && jobs > 1)
+    throw Error("--jobs: persistent-unveil takes the frames in order (each builds on the ones before); use --shard");
+  if (persistent && o.clamps) throw Error("--clamps: only with --controller paper");
   const sim::Recording rec = sim::read_recording(o.dir);
   note_recording(o.dir, rec, o.controller);
-  const std::vector<const sim::FrameRow*> frames = shard_frames(rec, shard_i, shard_k);
 
   sim::VinePipelineParams pp;
   pp.every = 1;  // the recorded frames are already undersampled
   pp.ooi_range_m = rec.setup.ooi_range_m;
   pp.control = rec.setup.control;
   pp.threads = jobs > 1 ? 1 : o.threads;
-  if (persistent) {
-    if (jobs > 1) throw Error("--jobs: persistent-unveil takes the frames in order (each builds on the ones before); use --shard");
-    if (o.clamps) throw Error("--clamps: only with --controller paper");
-    return run_persistent(o, rec, pp, shard_i, shard_k);
-  }
+  if (persistent) return run_persistent(o, rec, pp, shard_i, shard_k);
+  const std::vector<const sim::FrameRow*> frames = shard_frames(rec, shard_i, shard_k);
   const ReplayLineKeys line_keys(rec);
 
   int failed = 0;
@@ -317,7 +309,7 @@ const Registrar reg("replay",
                       add_replay_input_options(sub, o->input);
                       return [o, &sub] {
                         o->input_options_given = o->input.any_given(sub);
-                        o->input_options_but_config_given = o->input.any_but_config_given(sub);
+                        o->input_options_but_config_given = o->input.any_given(sub, "--config");
                         return run(*o);
                       };
                     });

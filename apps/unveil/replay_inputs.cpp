@@ -177,15 +177,9 @@ std::pair<std::size_t, std::size_t> shard_range(const std::string& shard, std::s
 
 }  // namespace
 
-bool ReplayInputOptions::any_but_config_given(const CLI::App& sub) const {
+bool ReplayInputOptions::any_given(const CLI::App& sub, const std::string& except) const {
   for (const char* name : kInputOnlyOptions)
-    if (std::string(name) != "--config" && sub.count(name) > 0) return true;
-  return false;
-}
-
-bool ReplayInputOptions::any_given(const CLI::App& sub) const {
-  for (const char* name : kInputOnlyOptions)
-    if (sub.count(name) > 0) return true;
+    if (name != except && sub.count(name) > 0) return true;
   return false;
 }
 

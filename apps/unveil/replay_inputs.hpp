@@ -19,10 +19,9 @@ struct ReplayInputOptions {
   std::string hue, sat, val, ooi_range;
   int every = 5;
   ControlOptions control;
-  /// Whether any option that only these inputs take was given (a vine recording refuses them).
-  bool any_given(const CLI::App& sub) const;
-  /// Whether one of them other than --config was given.
-  bool any_but_config_given(const CLI::App& sub) const;
+  /// Whether any option that only these inputs take, other than `except`, was given (a vine
+  /// recording refuses them).
+  bool any_given(const CLI::App& sub, const std::string& except = "") const;
 };
 
 /// Declares --roi --roi-world --poses --topic --world-frame --every --hue --sat --val --ooi-range

@@ -109,12 +109,7 @@ void add_pair_exact(const Ray& r, const Eigen::Vector3d& p_o, double s, const Co
   const double r_hat = dist - params.d_c;        // eq. (6)
   if (r_hat >= params.d_0) return;               // outside the influence, eq. (7)
   if (!(dist > 0.0)) {                           // on the ray: pair_terms' fallback direction
-    const PairTerms t = pair_terms(r.p, p_o, params);
-    if (!t.contributes) return;
-    acc.w_exact += t.w;
-    ++acc.pairs;
-    acc.r_hat_clamped += t.r_hat_clamped ? 1 : 0;
-    acc.lever_clamped += t.lever_clamped ? 1 : 0;
+    add_pair_terms(r, p_o, params, acc.w_exact, acc);
     return;
   }
   const double rc = std::max(r_hat, params.r_hat_min);  // clamp, see ControlParams::r_hat_min

@@ -289,15 +289,23 @@ inline bool near_segment(const Ray& r, double ox, double oy, double oz, double r
   return ex * ex + ey * ey + ez * ez < reach_sq;  // squared distance
 }
 
-/// Eq. (5)-(9) for one candidate, added to w_i of eq. (10) when it contributes: pair_terms()
-/// itself. Used by brute and kdtree, which are bit-identical to unveil_velocity_brute().
-inline void add_pair(const Ray& r, const Eigen::Vector3d& p_o, const ControlParams& params, RayAcc& acc) {
+/// Eq. (5)-(9) for one candidate by pair_terms() itself: when the pair contributes, its w_ij is
+/// added to `w` and the pair to the counts of `acc` (a RayAcc or a FactoredAcc).
+template <typename Acc>
+inline void add_pair_terms(const Ray& r, const Eigen::Vector3d& p_o, const ControlParams& params, Eigen::Vector3d& w,
+                           Acc& acc) {
   const PairTerms t = pair_terms(r.p, p_o, params);
   if (!t.contributes) return;
-  acc.w += t.w;
+  w += t.w;
   ++acc.pairs;
   acc.r_hat_clamped += t.r_hat_clamped ? 1 : 0;
   acc.lever_clamped += t.lever_clamped ? 1 : 0;
+}
+
+/// One candidate added to w_i of eq. (10) when it contributes. Used by brute and kdtree, which are
+/// bit-identical to unveil_velocity_brute().
+inline void add_pair(const Ray& r, const Eigen::Vector3d& p_o, const ControlParams& params, RayAcc& acc) {
+  add_pair_terms(r, p_o, params, acc.w, acc);
 }
 
 /// The brute-force method (prune_brute.cpp) on the valid rays: every pair, the rays shared by the
