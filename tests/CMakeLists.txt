@@ -55,3 +55,9 @@ if(Python3_Interpreter_FOUND)
     PASS_REGULAR_EXPRESSION "too_long\\.cpp:14: 101 lines: too_long\n$"
     FAIL_REGULAR_EXPRESSION "just_fits")
 endif()
+
+# The reading half of replay on large recordings (tests/bench/replay_read.sh): a program that
+# measures, not a test.
+add_executable(replay_read bench/replay_read.cpp mcap_writer.cpp)
+unveil_set_options(replay_read)
+target_link_libraries(replay_read PRIVATE unveil::unveil PkgConfig::ZSTD PkgConfig::LZ4)

@@ -43,6 +43,8 @@ void check_messages(const McapReader& r, const std::vector<test::McapOut>& want,
     CHECK(r.messages()[i].channel == want[i].channel);
     CHECK(r.message_data(r.messages()[i]) == want[i].data);
   }
+  // The views, newest first (each chunk decompressed again as the cache moves between chunks).
+  for (std::size_t i = count; i-- > 0;) CHECK(r.message_view(r.messages()[i]) == want[i].data);
 }
 
 }  // namespace

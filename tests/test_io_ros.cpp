@@ -5,9 +5,11 @@
 #include <cstring>
 #include <random>
 
+#include "support.hpp"
 #include "unveil/core/error.hpp"
 #include "unveil/io/ros_msgs.hpp"
 #include "unveil/io/bag.hpp"
+#include "unveil/perception/stages.hpp"
 
 using namespace unveil;
 
@@ -117,6 +119,69 @@ TEST_CASE("PointCloud2: every layout decodes to the cloud it was made from", "[i
   const PcdCloud pc = pointcloud2_to_cloud(back);
   CHECK_FALSE(pc.has_label);
   CHECK(pc.cloud[5].rgba == c[5].rgba);
+}
+
+TEST_CASE("PointCloud2: the K-th points read in place are the points undersample() takes", "[io][ros]") {
+  std::mt19937 rng(11);
+  for (const auto& [w, h] : {std::pair<std::uint32_t, std::uint32_t>{17, 1}, {6, 4}, {13, 5}}) {
+    const Cloud c = random_cloud(rng, w, h);
+    for (std::uint8_t xyz : {std::uint8_t{7}, std::uint8_t{8}}) {
+      const PointCloud2 m = layout(c, xyz, 7, 1, h > 1 ? 3u : 0u);
+      const std::string bytes = encode_pointcloud2_cdr(m);
+      std::string_view points;
+      const PointCloud2 meta = decode_pointcloud2(bytes, RosEncoding::cdr, &points);
+      CHECK(meta.data.empty());
+      CHECK(points == m.data);
+      CHECK(points.data() >= bytes.data());  // a view into the message, not a copy
+      CHECK(points.data() + points.size() <= bytes.data() + bytes.size());
+      const Cloud full = pointcloud2_to_cloud(m).cloud;
+      for (int k = 1; k <= 7; ++k) {
+        INFO("w " << w << " h " << h << " xyz " << int(xyz) << " every " << k);
+        const PcdCloud sampled = pointcloud2_to_cloud(meta, points, k);
+        CHECK(sampled.has_rgb);
+        CHECK(sampled.has_label);
+        Cloud want;
+        for (std::size_t i = 0; i < full.size(); i += static_cast<std::size_t>(k)) want.push_back(full[i]);
+        if (k == 1) {
+          want.width = w;
+          want.height = h;
+        }
+        check_same(sampled.cloud, want);
+        check_same(undersample(sampled.cloud, 1), undersample(full, k));
+      }
+    }
+  }
+  PointCloud2 m = layout(random_cloud(rng, 4, 2), 7, 7, 0, 0);
+  CHECK_THROWS_WITH(pointcloud2_to_cloud(m, m.data, 0), Catch::Contains("--every"));
+  CHECK_THROWS_WITH(pointcloud2_to_cloud(m, std::string_view(m.data).substr(1), 2), Catch::Contains("row_step * height"));
+}
+
+TEST_CASE("PointCloud2 as PCD: every field kept, padding dropped, read back as the message", "[io][ros]") {
+  std::mt19937 rng(12);
+  for (const auto& [w, h] : {std::pair<std::uint32_t, std::uint32_t>{17, 1}, {6, 4}})
+    for (std::uint8_t xyz : {std::uint8_t{7}, std::uint8_t{8}}) {
+      INFO("w " << w << " h " << h << " xyz " << int(xyz));
+      const Cloud c = random_cloud(rng, w, h);
+      const PointCloud2 m = layout(c, xyz, 6, 2, h > 1 ? 7u : 0u);
+      const std::string path = test::temp_dir() + "/m.pcd";
+      write_pointcloud2_pcd(path, m, m.data, PcdFormat::binary_compressed);
+      const std::string text = read_file_bytes(path);
+      const std::string header = text.substr(0, text.find("DATA"));
+      CHECK(header.find("FIELDS label z rgb x y\n") != std::string::npos);
+      CHECK(header.find(xyz == 8 ? "SIZE 2 8 4 8 8\n" : "SIZE 2 4 4 4 4\n") != std::string::npos);
+      CHECK(header.find(xyz == 8 ? "TYPE U F U F F\n" : "TYPE U F U F F\n") != std::string::npos);
+      CHECK(header.find("WIDTH " + std::to_string(w) + "\n") != std::string::npos);
+      CHECK(header.find("HEIGHT " + std::to_string(h) + "\n") != std::string::npos);
+      check_same(read_pcd(path).cloud, pointcloud2_to_cloud(m).cloud);
+    }
+  PointCloud2 big = layout(random_cloud(rng, 3, 1), 7, 7, 0, 0);
+  big.is_bigendian = true;
+  CHECK_THROWS_WITH(write_pointcloud2_pcd(test::temp_dir() + "/b.pcd", big, big.data, PcdFormat::binary),
+                    Catch::Contains("big-endian"));
+  PointCloud2 past = layout(random_cloud(rng, 3, 1), 7, 7, 0, 0);
+  past.fields[1].offset = past.point_step;
+  CHECK_THROWS_WITH(write_pointcloud2_pcd(test::temp_dir() + "/p.pcd", past, past.data, PcdFormat::binary),
+                    Catch::Contains("point_step"));
 }
 
 TEST_CASE("PointCloud2: refused layouts and short messages give one-line errors", "[io][ros]") {

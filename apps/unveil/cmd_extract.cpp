@@ -1,6 +1,6 @@
 // unveil extract INPUT --topic T OUT_DIR: the clouds of one PointCloud2 topic of a ROS 2 recording
-// as OUT_DIR/<sec>.<nsec>.pcd (binary_compressed; x y z, rgb and label as the message has them;
-// organized clouds stay organized) and, when tf gives the camera in the world frame, the camera
+// as OUT_DIR/<sec>.<nsec>.pcd (binary_compressed; every field of the message as it is, names,
+// types and counts; organized clouds stay organized) and, when tf gives the camera in the world frame, the camera
 // trajectory as OUT_DIR/poses.tum, matched to the files by their stamps: `unveil replay OUT_DIR
 // --poses OUT_DIR/poses.tum` then gives what `unveil replay INPUT` gives.
 #include <cstdio>
@@ -34,11 +34,12 @@ int run(const Options& o) {
   std::string pose_error;
   for (std::size_t i = 0; i < messages.size(); ++i) {
     try {
-      const PointCloud2 msg = decode_pointcloud2(bag.data(messages[i]), RosEncoding::cdr);
-      const PcdCloud pc = pointcloud2_to_cloud(msg);
+      std::string_view points;
+      const PointCloud2 msg = decode_pointcloud2(bag.data_view(messages[i]), RosEncoding::cdr, &points);
+      (void)pointcloud2_to_cloud(msg, points, 1);  // refuses what replay could not read (no x y z, ...)
       char name[64];
       std::snprintf(name, sizeof name, "%lld.%09u.pcd", static_cast<long long>(msg.stamp.sec), msg.stamp.nsec);
-      write_pcd((fs::path(o.out_dir) / name).string(), pc.cloud, pc.has_rgb, pc.has_label, PcdFormat::binary_compressed);
+      write_pointcloud2_pcd((fs::path(o.out_dir) / name).string(), msg, points, PcdFormat::binary_compressed);
       if (tf.empty()) continue;
       // The stamp exactly as replay reads it back from the file name.
       const double stamp = *stamp_from_name(name);

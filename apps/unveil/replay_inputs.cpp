@@ -39,7 +39,7 @@ class PcdDirectorySource : public FrameSource {
   }
   std::size_t size() const override { return frames_.size(); }
   InputFrame frame(std::size_t i) const override { return {frames_[i].name, frames_[i].stamp}; }
-  LoadedFrame load(std::size_t i) const override { return {read_pcd(frames_[i].path), frame(i), {}, 0}; }
+  void load(std::size_t i, LoadedFrame& out) const override { out = {read_pcd(frames_[i].path), frame(i), {}, 0}; }
   Eigen::Isometry3d pose(std::size_t i, const LoadedFrame&) const override {
     if (poses_name_.empty()) throw Error("--roi-world needs the camera poses: --poses FILE (TUM trajectory)");
     if (!by_stamp_) return poses_[i].T;
@@ -65,15 +65,24 @@ class PcdDirectorySource : public FrameSource {
 class BagSource : public FrameSource {
  public:
   BagSource(const std::string& input, const ReplayInputOptions& o, bool need_tf)
-      : bag_(input), topic_(bag_.cloud_topic(o.topic)), messages_(bag_.messages(topic_)), world_(o.world_frame) {
+      : bag_(input), topic_(bag_.cloud_topic(o.topic)), messages_(bag_.messages(topic_)), world_(o.world_frame),
+        every_(o.every) {
     if (!o.poses.empty()) throw Error("--poses: " + input + " is a bag; the camera poses come from its /tf and /tf_static");
     if (need_tf) tf_ = bag_.tf();
   }
   std::size_t size() const override { return messages_.size(); }
   InputFrame frame(std::size_t) const override { return {topic_, std::nullopt}; }
-  LoadedFrame load(std::size_t i) const override {
-    const PointCloud2 msg = decode_pointcloud2(bag_.data(messages_[i]), RosEncoding::cdr);
-    return {pointcloud2_to_cloud(msg), {topic_, msg.stamp.seconds()}, msg.frame_id, msg.stamp.nanoseconds()};
+  void load(std::size_t i, LoadedFrame& out) const override {
+    // The points stay in the mapped file (or the decompressed chunk) and only every K-th is
+    // converted, into the buffer of the last frame: a full frame is read once, and only where
+    // undersample() would look.
+    std::string_view points;
+    const PointCloud2 msg = decode_pointcloud2(bag_.data_view(messages_[i]), RosEncoding::cdr, &points);
+    out.every_done = std::max(1, every_);
+    pointcloud2_to_cloud(msg, points, out.every_done, out.pc);
+    out.info = {topic_, msg.stamp.seconds()};
+    out.frame_id = msg.frame_id;
+    out.stamp_ns = msg.stamp.nanoseconds();
   }
   Eigen::Isometry3d pose(std::size_t, const LoadedFrame& f) const override {
     return tf_.lookup(world_, f.frame_id, f.stamp_ns);
@@ -85,6 +94,7 @@ class BagSource : public FrameSource {
   std::string topic_;
   std::vector<RosBag::Message> messages_;
   std::string world_;
+  int every_ = 1;
   TfBuffer tf_;
 };
 
@@ -138,18 +148,20 @@ FrameJob frame_job(const ReplayInputOptions& o, int threads) {
 /// The frame's JSON line: the stages of the shell pipeline on its cloud. Throws Error on a bad frame.
 std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob& job) {
   const auto t0 = std::chrono::steady_clock::now();
-  const LoadedFrame lf = src.load(i);
+  static thread_local LoadedFrame lf;  // its cloud's memory is reused from frame to frame
+  src.load(i, lf);
   const PcdCloud& pc = lf.pc;
   const InputFrame& f = lf.info;
   const auto t1 = std::chrono::steady_clock::now();
   const Eigen::Vector3d p_r = job.roi_cam ? *job.roi_cam : Eigen::Vector3d(src.pose(i, lf).inverse() * *job.roi_world);
   const auto t2 = std::chrono::steady_clock::now();
   LabeledPoints pts;
+  const int every = lf.every_done == job.every ? 1 : job.every;  // what the reader left to do
   if (pc.has_label) {
-    pts = split_by_label(undersample(pc.cloud, job.every));
+    pts = split_by_label(undersample(pc.cloud, every));
   } else {
     if (!pc.has_rgb) throw Error("the cloud has neither a label nor an rgb field (segmentation needs colour)");
-    pts = classify_frame(pc.cloud, job.every, job.segment);
+    pts = classify_frame(pc.cloud, every, job.segment);
   }
   const ControlOutput out = control_law_pruned(p_r, pts.ooi, pts.obstacles, job.control, kFastestPrune, job.threads);
   const auto t3 = std::chrono::steady_clock::now();

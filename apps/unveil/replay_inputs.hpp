@@ -43,6 +43,9 @@ struct LoadedFrame {
   InputFrame info;
   std::string frame_id;  ///< the camera frame (bags), empty for PCD files
   std::int64_t stamp_ns = 0;  ///< the cloud's header stamp (bags)
+  /// K when `pc` already holds only the points 0, K, 2K, ... of the message's cloud (bags: the
+  /// undersampling done as the message is decoded), else 1.
+  int every_done = 1;
 };
 
 /// A sequence of clouds that can be read in any order from several threads at once.
@@ -51,7 +54,14 @@ class FrameSource {
   virtual ~FrameSource() = default;
   virtual std::size_t size() const = 0;
   virtual InputFrame frame(std::size_t i) const = 0;
-  virtual LoadedFrame load(std::size_t i) const = 0;
+  /// Reads frame i into `out`, reusing its memory where the source can (bags: the cloud's buffer).
+  virtual void load(std::size_t i, LoadedFrame& out) const = 0;
+  /// Reads frame i.
+  LoadedFrame load(std::size_t i) const {
+    LoadedFrame f;
+    load(i, f);
+    return f;
+  }
   /// T_world_cam of frame i; throws Error saying why when it is not known.
   virtual Eigen::Isometry3d pose(std::size_t i, const LoadedFrame& f) const = 0;
   /// A note for stderr once every frame is done (e.g. where a cut-short file ends); empty if none.

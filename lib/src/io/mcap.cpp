@@ -74,7 +74,8 @@ std::atomic<std::uint64_t> g_next_id{1};
 struct ChunkCache {
   std::uint64_t owner = 0;
   std::size_t chunk = 0;
-  std::string data;
+  std::string data;       ///< the decompressed records (the buffer is kept from chunk to chunk)
+  std::string_view view;  ///< of `data`
 };
 thread_local ChunkCache t_cache;
 
@@ -293,7 +294,8 @@ void McapReader::scan() {
       else if (r.op == kMessage) take_message(r, data_ + at, top);
       if (r.op != kChunk) continue;
       chunks_.push_back(parse_chunk(r.body, data_));
-      const std::string records = decompress(chunks_.back());
+      std::string buffer;
+      const std::string_view records = chunk_records(chunks_.back(), buffer);
       const auto* base = reinterpret_cast<const unsigned char*>(records.data());
       RecordSink inner{schemas, channels_, messages_, chunks_.size() - 1, base};
       for (Cursor k{base, base + records.size()}; k.left() > 0;) {
@@ -309,13 +311,13 @@ void McapReader::scan() {
   }
 }
 
-std::string McapReader::decompress(const Chunk& c) const {
+std::string_view McapReader::chunk_records(const Chunk& c, std::string& out) const {
   const char* src = reinterpret_cast<const char*>(data_ + c.records_offset);
   const std::size_t n = static_cast<std::size_t>(c.records_length);
-  if (c.compression.empty()) return std::string(src, n);
+  if (c.compression.empty()) return std::string_view(src, n);  // as they are in the file: no copy
   if (c.uncompressed_size > kMaxChunk)
     throw Error("chunk claims " + std::to_string(c.uncompressed_size) + " uncompressed bytes (more than 2 GiB)");
-  std::string out(static_cast<std::size_t>(c.uncompressed_size), '\0');
+  out.resize(static_cast<std::size_t>(c.uncompressed_size));  // keeps the buffer of the last chunk
   if (c.compression == "zstd") {
     const unsigned long long content = ZSTD_getFrameContentSize(src, n);
     if (content != ZSTD_CONTENTSIZE_UNKNOWN && content != c.uncompressed_size)
@@ -345,25 +347,51 @@ std::string McapReader::decompress(const Chunk& c) const {
   throw Error("chunk compression '" + quote_for_message(c.compression) + "' is not supported (zstd, lz4 or none)");
 }
 
-std::string McapReader::message_data(const McapMessageRef& ref) const {
-  const unsigned char* base = data_;
-  std::size_t size = size_;
+std::string McapReader::message_data(const McapMessageRef& ref) const { return std::string(message_view(ref)); }
+
+std::string_view McapReader::message_view(const McapMessageRef& ref) const {
+  std::string_view bytes(reinterpret_cast<const char*>(data_), size_);
   if (ref.chunk != static_cast<std::size_t>(-1)) {
     if (ref.chunk >= chunks_.size()) throw Error(path_ + ": a message names a chunk that does not exist");
-    if (t_cache.owner != id_ || t_cache.chunk != ref.chunk) {
-      t_cache.owner = 0;
-      t_cache.data = decompress(chunks_[ref.chunk]);
-      t_cache.owner = id_;
-      t_cache.chunk = ref.chunk;
+    const Chunk& c = chunks_[ref.chunk];
+    if (c.compression.empty()) {
+      bytes = chunk_records(c, t_cache.data);
+    } else {
+      if (t_cache.owner != id_ || t_cache.chunk != ref.chunk) {
+        t_cache.owner = 0;
+        t_cache.view = chunk_records(c, t_cache.data);
+        t_cache.owner = id_;
+        t_cache.chunk = ref.chunk;
+      }
+      bytes = t_cache.view;
     }
-    base = reinterpret_cast<const unsigned char*>(t_cache.data.data());
-    size = t_cache.data.size();
   }
+  const auto* base = reinterpret_cast<const unsigned char*>(bytes.data());
+  const std::size_t size = bytes.size();
   if (ref.offset > size) throw Error(path_ + ": a message index points past its chunk");
   Cursor c{base + ref.offset, base + size};
   const Record r = next_record(c);
   if (r.op != kMessage || r.body.left() < 22) throw Error(path_ + ": a message index points at no message");
-  return std::string(reinterpret_cast<const char*>(r.body.p + 22), r.body.left() - 22);
+  const std::string_view out(reinterpret_cast<const char*>(r.body.p + 22), r.body.left() - 22);
+  if (mapped_ && base >= data_ && base < data_ + size_) prefault(out);
+  return out;
+}
+
+void McapReader::prefault(std::string_view bytes) const {
+  // A large message read from the map would otherwise take a page fault every 16 pages or so
+  // (the kernel's fault-around): one call maps them all. Best effort: an older kernel without
+  // MADV_POPULATE_READ refuses it, and the reads then fault as before.
+  constexpr std::size_t kLarge = 1 << 20;
+#ifdef MADV_POPULATE_READ
+  if (bytes.size() < kLarge) return;
+  const auto page = static_cast<std::uintptr_t>(::sysconf(_SC_PAGESIZE));
+  const auto begin = reinterpret_cast<std::uintptr_t>(bytes.data()) / page * page;
+  const auto end = reinterpret_cast<std::uintptr_t>(bytes.data() + bytes.size());
+  (void)::madvise(reinterpret_cast<void*>(begin), end - begin, MADV_POPULATE_READ);
+#else
+  (void)bytes;
+  (void)kLarge;
+#endif
 }
 
 }  // namespace unveil

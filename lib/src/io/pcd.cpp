@@ -410,6 +410,9 @@ pcl::PCLPointCloud2 to_blob(const Cloud& cloud) {
   pcl::toPCLPointCloud2(typed, blob);
   return blob;
 }
+
+/// Writes the PCD of `blob` to `path` (stdout for "-"), atomically.
+void write_blob(const std::string& path, const pcl::PCLPointCloud2& blob, PcdFormat format);
 }  // namespace
 
 void write_pcd(const std::string& path, const Cloud& cloud, bool with_rgb, bool with_label, PcdFormat format) {
@@ -418,6 +421,47 @@ void write_pcd(const std::string& path, const Cloud& cloud, bool with_rgb, bool 
   else if (with_rgb) blob = to_blob<pcl::PointXYZRGB>(cloud);
   else if (with_label) blob = to_blob<pcl::PointXYZL>(cloud);
   else blob = to_blob<pcl::PointXYZ>(cloud);
+  write_blob(path, blob, format);
+}
+
+void write_pcd_fields(const std::string& path, std::uint32_t width, std::uint32_t height,
+                      const std::vector<PcdField>& fields, std::uint32_t point_step, std::string_view data,
+                      bool is_dense, PcdFormat format) {
+  const std::uint64_t n = static_cast<std::uint64_t>(width) * height;
+  if (n * point_step != data.size())
+    throw Error(display_name(path) + ": " + std::to_string(n) + " points of " + std::to_string(point_step) +
+                " bytes but " + std::to_string(data.size()) + " bytes of data");
+  pcl::PCLPointCloud2 blob;
+  blob.width = width;
+  blob.height = height;
+  blob.point_step = point_step;
+  blob.row_step = static_cast<std::uint32_t>(static_cast<std::uint64_t>(width) * point_step);
+  blob.is_dense = is_dense;
+  blob.is_bigendian = false;
+  for (const PcdField& f : fields) {
+    static const std::uint32_t kSize[] = {0, 1, 1, 2, 2, 4, 4, 4, 8};
+    if (f.datatype < 1 || f.datatype > 8)
+      throw Error(display_name(path) + ": field " + quote_for_message(f.name) + " has unknown datatype " +
+                  std::to_string(f.datatype));
+    if (f.name.empty() || f.name.find_first_of(" \t\n") != std::string::npos)
+      throw Error(display_name(path) + ": a field name PCD cannot hold: " + quote_for_message(f.name));
+    if (static_cast<std::uint64_t>(f.offset) + static_cast<std::uint64_t>(kSize[f.datatype]) * f.count > point_step)
+      throw Error(display_name(path) + ": field " + quote_for_message(f.name) + " does not fit in point_step " +
+                  std::to_string(point_step));
+    pcl::PCLPointField pf;
+    pf.name = f.name;
+    pf.offset = f.offset;
+    pf.datatype = f.datatype;
+    pf.count = f.count;
+    blob.fields.push_back(pf);
+  }
+  blob.data.assign(reinterpret_cast<const std::uint8_t*>(data.data()),
+                   reinterpret_cast<const std::uint8_t*>(data.data()) + data.size());
+  write_blob(path, blob, format);
+}
+
+namespace {
+void write_blob(const std::string& path, const pcl::PCLPointCloud2& blob, PcdFormat format) {
   std::ostringstream os;
   pcl::PCDWriter writer;
   const Eigen::Vector4f origin = Eigen::Vector4f::Zero();
@@ -449,5 +493,6 @@ void write_pcd(const std::string& path, const Cloud& cloud, bool with_rgb, bool 
   }
   write_file_atomic(path, os.str());
 }
+}  // namespace
 
 }  // namespace unveil

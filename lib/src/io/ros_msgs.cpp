@@ -13,7 +13,7 @@ namespace {
 /// ROS 1 serialization (packed, little endian). Every read checks the remaining size.
 class Reader {
  public:
-  Reader(const std::string& bytes, RosEncoding enc, const char* what) : b_(bytes), what_(what) {
+  Reader(std::string_view bytes, RosEncoding enc, const char* what) : b_(bytes), what_(what) {
     if (enc == RosEncoding::ros1) return;
     aligned_ = true;
     need(4);
@@ -39,15 +39,16 @@ class Reader {
   std::string string() {
     const std::uint32_t n = get<std::uint32_t>();
     need(n);
-    std::string s = b_.substr(pos_, n);
+    std::string s(b_.substr(pos_, n));
     pos_ += n;
     if (aligned_ && !s.empty() && s.back() == '\0') s.pop_back();  // CDR counts the terminating NUL
     return s;
   }
-  std::string bytes() {
+  /// A byte sequence, as a view into the message's bytes.
+  std::string_view bytes() {
     const std::uint32_t n = get<std::uint32_t>();
     need(n);
-    std::string s = b_.substr(pos_, n);
+    const std::string_view s = b_.substr(pos_, n);
     pos_ += n;
     return s;
   }
@@ -76,7 +77,7 @@ class Reader {
   [[noreturn]] void fail() const {
     throw Error(std::string(what_) + ": the message (" + std::to_string(b_.size()) + " bytes) is shorter than its fields say");
   }
-  const std::string& b_;
+  std::string_view b_;
   const char* what_;
   std::size_t pos_ = 0, origin_ = 0;
   bool aligned_ = false, big_ = false;
@@ -133,7 +134,7 @@ double read_scalar(const char* p, std::uint8_t t) {
 
 }  // namespace
 
-PointCloud2 decode_pointcloud2(const std::string& bytes, RosEncoding encoding) {
+PointCloud2 decode_pointcloud2(std::string_view bytes, RosEncoding encoding, std::string_view* points) {
   Reader r(bytes, encoding, "PointCloud2");
   const bool ros1 = encoding == RosEncoding::ros1;
   PointCloud2 m;
@@ -153,12 +154,14 @@ PointCloud2 decode_pointcloud2(const std::string& bytes, RosEncoding encoding) {
   m.is_bigendian = r.get<std::uint8_t>() != 0;
   m.point_step = r.get<std::uint32_t>();
   m.row_step = r.get<std::uint32_t>();
-  m.data = r.bytes();
+  const std::string_view data = r.bytes();
+  if (points) *points = data;
+  else m.data.assign(data);
   m.is_dense = r.get<std::uint8_t>() != 0;
   return m;
 }
 
-std::vector<TransformStamped> decode_tf_message(const std::string& bytes, RosEncoding encoding) {
+std::vector<TransformStamped> decode_tf_message(std::string_view bytes, RosEncoding encoding) {
   Reader r(bytes, encoding, "TFMessage");
   const bool ros1 = encoding == RosEncoding::ros1;
   std::vector<TransformStamped> out(r.count());
@@ -220,7 +223,8 @@ const PointField* find_field(const PointCloud2& m, std::initializer_list<const c
 }
 
 /// Checks the layout of `m` (sizes, offsets, types); throws Error naming what is wrong.
-void check_layout(const PointCloud2& m, const PointField* xyz[3], const PointField* rgb, const PointField* label) {
+void check_layout(const PointCloud2& m, std::size_t data_size, const PointField* xyz[3], const PointField* rgb,
+                  const PointField* label) {
   if (m.is_bigendian)
     throw Error("PointCloud2: big-endian point data (is_bigendian = true) is not supported; convert it to little endian");
   for (const auto* f : {xyz[0], xyz[1], xyz[2], rgb, label}) {
@@ -239,45 +243,92 @@ void check_layout(const PointCloud2& m, const PointField* xyz[3], const PointFie
   const std::uint64_t row = static_cast<std::uint64_t>(m.width) * m.point_step;
   if (m.row_step < row)
     throw Error("PointCloud2: row_step " + std::to_string(m.row_step) + " is less than width * point_step = " + std::to_string(row));
-  if (static_cast<std::uint64_t>(m.row_step) * m.height != m.data.size())
+  if (static_cast<std::uint64_t>(m.row_step) * m.height != data_size)
     throw Error("PointCloud2: row_step * height = " + std::to_string(static_cast<std::uint64_t>(m.row_step) * m.height) +
-                " but the data holds " + std::to_string(m.data.size()) + " bytes");
+                " but the data holds " + std::to_string(data_size) + " bytes");
 }
 
 }  // namespace
 
-PcdCloud pointcloud2_to_cloud(const PointCloud2& m) {
+PcdCloud pointcloud2_to_cloud(const PointCloud2& m) { return pointcloud2_to_cloud(m, m.data, 1); }
+
+PcdCloud pointcloud2_to_cloud(const PointCloud2& m, std::string_view data, int every) {
+  PcdCloud out;
+  pointcloud2_to_cloud(m, data, every, out);
+  return out;
+}
+
+void pointcloud2_to_cloud(const PointCloud2& m, std::string_view data, int every, PcdCloud& out) {
+  if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
   const PointField* xyz[3] = {find_field(m, {"x"}), find_field(m, {"y"}), find_field(m, {"z"})};
   if (!xyz[0] || !xyz[1] || !xyz[2]) throw Error("PointCloud2: no x, y and z fields");
   const PointField* rgb = find_field(m, {"rgb", "rgba"});
   const PointField* label = find_field(m, {"label"});
-  check_layout(m, xyz, rgb, label);
-  PcdCloud out;
+  check_layout(m, data.size(), xyz, rgb, label);
   out.has_rgb = rgb != nullptr;
   out.has_label = label != nullptr;
   Cloud& c = out.cloud;
-  c.width = m.width;
-  c.height = m.height;
   c.is_dense = false;
-  c.resize(static_cast<std::size_t>(m.width) * m.height);
-  for (std::uint32_t r = 0; r < m.height; ++r) {
-    const char* row = m.data.data() + static_cast<std::size_t>(r) * m.row_step;
-    for (std::uint32_t col = 0; col < m.width; ++col) {
-      const char* p = row + static_cast<std::size_t>(col) * m.point_step;
-      Point& q = c[static_cast<std::size_t>(r) * m.width + col];
-      q.x = static_cast<float>(read_scalar(p + xyz[0]->offset, xyz[0]->datatype));
-      q.y = static_cast<float>(read_scalar(p + xyz[1]->offset, xyz[1]->datatype));
-      q.z = static_cast<float>(read_scalar(p + xyz[2]->offset, xyz[2]->datatype));
-      q.rgba = 0;
-      if (rgb) std::memcpy(&q.rgba, p + rgb->offset, 4);
-      q.label = 0;
-      if (label) {
-        const double v = read_scalar(p + label->offset, label->datatype);
-        q.label = v >= 0.0 && v <= 4294967295.0 ? static_cast<std::uint32_t>(v) : 0u;
-      }
+  const std::size_t total = static_cast<std::size_t>(m.width) * m.height, step = static_cast<std::size_t>(every);
+  c.resize((total + step - 1) / step);  // points 0, K, 2K, ... of the row-major grid
+  if (every == 1) {
+    c.width = m.width;
+    c.height = m.height;
+  } else {
+    c.width = static_cast<std::uint32_t>(c.size());
+    c.height = 1;
+  }
+  const bool plain_xyz = xyz[0]->datatype == 7 && xyz[1]->datatype == 7 && xyz[2]->datatype == 7;
+  const std::size_t ox = xyz[0]->offset, oy = xyz[1]->offset, oz = xyz[2]->offset;
+  const std::size_t o_rgb = rgb ? rgb->offset : 0, o_label = label ? label->offset : 0;
+  const std::uint8_t t_label = label ? label->datatype : 0;
+  const std::size_t row_step = m.row_step, point_step = m.point_step, width = m.width;
+  // A strided read of memory just mapped: ask for the point kPrefetch ahead (same row, else skip).
+  constexpr std::size_t kPrefetch = 16;
+  const std::size_t ahead = kPrefetch * step * point_step;
+  std::size_t r = 0, col = 0;  // of point i = r width + col, stepped without a division
+  for (std::size_t i = 0, k = 0; i < total; i += step, ++k) {
+    const char* p = data.data() + r * row_step + col * point_step;
+    if (col * point_step + ahead < row_step) __builtin_prefetch(p + ahead);
+    for (col += step; col >= width;) col -= width, ++r;
+    Point& q = c[k];
+    if (plain_xyz) {  // the common layout, without the per-field type switch
+      std::memcpy(&q.x, p + ox, 4);
+      std::memcpy(&q.y, p + oy, 4);
+      std::memcpy(&q.z, p + oz, 4);
+    } else {
+      q.x = static_cast<float>(read_scalar(p + ox, xyz[0]->datatype));
+      q.y = static_cast<float>(read_scalar(p + oy, xyz[1]->datatype));
+      q.z = static_cast<float>(read_scalar(p + oz, xyz[2]->datatype));
+    }
+    q.rgba = 0;
+    if (rgb) std::memcpy(&q.rgba, p + o_rgb, 4);
+    q.label = 0;
+    if (label) {
+      const double v = read_scalar(p + o_label, t_label);
+      q.label = v >= 0.0 && v <= 4294967295.0 ? static_cast<std::uint32_t>(v) : 0u;
     }
   }
-  return out;
+}
+
+void write_pointcloud2_pcd(const std::string& path, const PointCloud2& m, std::string_view data, PcdFormat format) {
+  if (m.is_bigendian)
+    throw Error("PointCloud2: big-endian point data (is_bigendian = true) is not supported; convert it to little endian");
+  const std::uint64_t row = static_cast<std::uint64_t>(m.width) * m.point_step;
+  if (m.row_step < row)
+    throw Error("PointCloud2: row_step " + std::to_string(m.row_step) + " is less than width * point_step = " + std::to_string(row));
+  if (static_cast<std::uint64_t>(m.row_step) * m.height != data.size())
+    throw Error("PointCloud2: row_step * height = " + std::to_string(static_cast<std::uint64_t>(m.row_step) * m.height) +
+                " but the data holds " + std::to_string(data.size()) + " bytes");
+  std::vector<PcdField> fields;
+  for (const PointField& f : m.fields) fields.push_back({f.name, f.offset, f.datatype, f.count});
+  std::string packed;
+  if (m.row_step != row) {  // rows padded: PCD has no row_step
+    packed.reserve(static_cast<std::size_t>(row * m.height));
+    for (std::uint32_t r = 0; r < m.height; ++r) packed.append(data.substr(static_cast<std::size_t>(r) * m.row_step, row));
+    data = packed;
+  }
+  write_pcd_fields(path, m.width, m.height, fields, m.point_step, data, m.is_dense, format);
 }
 
 PointCloud2 cloud_to_pointcloud2(const Cloud& cloud, bool with_rgb, bool with_label) {

@@ -72,6 +72,9 @@ class RosBag {
   std::vector<Message> messages(const std::string& topic) const;
   /// The bytes of one message.
   std::string data(const Message& m) const { return files_[m.file]->message_data(*m.ref); }
+  /// The same without a copy (McapReader::message_view: valid until this thread reads another
+  /// chunk of a compressed file).
+  std::string_view data_view(const Message& m) const { return files_[m.file]->message_view(*m.ref); }
   /// /tf and /tf_static of the whole recording.
   TfBuffer tf() const;
   /// Where a file of the recording stops short or could not be read (one line each); empty if none.

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace unveil {
@@ -55,6 +56,10 @@ class McapReader {
   const std::vector<McapMessageRef>& messages() const { return messages_; }
   /// The bytes of one message. Thread-safe (each thread keeps its last decompressed chunk).
   std::string message_data(const McapMessageRef& ref) const;
+  /// The same without a copy: a view into the mapped file (a message outside a chunk or in an
+  /// uncompressed one), or into this thread's last decompressed chunk, valid until this thread's
+  /// next message_view of another chunk of a compressed file, and while the reader lives.
+  std::string_view message_view(const McapMessageRef& ref) const;
   /// Non-empty when the file does not end properly or a chunk cannot be read: where and why.
   const std::string& truncation() const { return truncation_; }
   /// Whether the index came from the summary section (rather than a scan of the data section).
@@ -73,7 +78,10 @@ class McapReader {
   void index();
   bool read_summary();
   void scan();
-  std::string decompress(const Chunk& c) const;
+  /// The records of chunk `c`: a view into the file when uncompressed, else decompressed into `out`.
+  std::string_view chunk_records(const Chunk& c, std::string& out) const;
+  /// Maps the pages of a large message read from the file at once (madvise MADV_POPULATE_READ).
+  void prefault(std::string_view bytes) const;
 
   std::string path_;
   std::string owned_;  ///< the bytes when read from memory (data_ points into them), else empty

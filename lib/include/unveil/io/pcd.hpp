@@ -3,7 +3,10 @@
 /// the data size before PCL sees the bytes: PCL 1.13's reader crashes on empty files, random
 /// bytes and truncated binary_compressed data.
 #pragma once
+#include <cstdint>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "unveil/perception/cloud.hpp"
 
@@ -38,6 +41,22 @@ PcdFormat parse_pcd_format(const std::string& text, const std::string& what = "-
 /// it. Throws Error on failure.
 void write_pcd(const std::string& path, const Cloud& cloud, bool with_rgb, bool with_label,
                PcdFormat format = PcdFormat::binary);
+
+/// One field of the points of write_pcd_fields(): PCL's (and ROS's) PointField.
+struct PcdField {
+  std::string name;           ///< e.g. "x", "rgb", "intensity"
+  std::uint32_t offset = 0;    ///< [bytes] from the start of a point
+  std::uint8_t datatype = 0;   ///< 1 INT8 2 UINT8 3 INT16 4 UINT16 5 INT32 6 UINT32 7 FLOAT32 8 FLOAT64
+  std::uint32_t count = 1;     ///< elements in the field
+};
+
+/// Writes points of any fields as they are (e.g. a PointCloud2's), `width` x `height` of
+/// `point_step` bytes each, rows packed (`data` holds width * height * point_step bytes, little
+/// endian), through a temporary file and a rename. Bytes between the fields are dropped. Throws
+/// Error on a layout that does not fit the data.
+void write_pcd_fields(const std::string& path, std::uint32_t width, std::uint32_t height,
+                      const std::vector<PcdField>& fields, std::uint32_t point_step, std::string_view data,
+                      bool is_dense, PcdFormat format);
 
 /// Writes `bytes` to `path` (stdout for "-") through a temporary file and a rename.
 void write_file_atomic(const std::string& path, const std::string& bytes);

@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "unveil/io/pcd.hpp"
@@ -61,10 +62,11 @@ struct TransformStamped {
 enum class RosEncoding { cdr, ros1 };
 
 /// Decodes a sensor_msgs/PointCloud2; throws Error ("... shorter than its fields say" and the like)
-/// on bytes that do not hold one.
-PointCloud2 decode_pointcloud2(const std::string& bytes, RosEncoding encoding);
+/// on bytes that do not hold one. With `points`, the point data is not copied: `data` stays empty
+/// and `*points` views it inside `bytes` (for pointcloud2_to_cloud(msg, *points, every)).
+PointCloud2 decode_pointcloud2(std::string_view bytes, RosEncoding encoding, std::string_view* points = nullptr);
 /// Decodes a tf2_msgs/TFMessage.
-std::vector<TransformStamped> decode_tf_message(const std::string& bytes, RosEncoding encoding);
+std::vector<TransformStamped> decode_tf_message(std::string_view bytes, RosEncoding encoding);
 
 /// The CDR (little endian) of a PointCloud2 / TFMessage: for writing bags and for tests.
 ///@{
@@ -78,6 +80,20 @@ std::string encode_tf_message_cdr(const std::vector<TransformStamped>& tfs);
 /// (every stage drops them). Throws Error on big-endian data, missing x/y/z, fields past
 /// point_step, or row_step * height not matching the data size.
 PcdCloud pointcloud2_to_cloud(const PointCloud2& msg);
+/// The same from the layout of `msg` and point data `data` (e.g. viewed by decode_pointcloud2),
+/// keeping only the points 0, K, 2K, ... of the row-major grid for `every` = K > 1: exactly the
+/// points `undersample(cloud, K)` would look at, in their order, invalid ones included (the cloud is
+/// then unorganized). A full frame's points are then read once, and only the K-th.
+PcdCloud pointcloud2_to_cloud(const PointCloud2& msg, std::string_view data, int every);
+/// The same into `out`, whose memory is reused: a loop over the frames of a recording then writes
+/// to memory already mapped instead of fresh pages every frame (a page fault every 4 KiB).
+void pointcloud2_to_cloud(const PointCloud2& msg, std::string_view data, int every, PcdCloud& out);
+/// Writes a PointCloud2 as a PCD with all its fields as they are (names, types, counts; the bytes
+/// between fields and at the ends of rows dropped), organized clouds as width x height, through a
+/// temporary file and a rename. `data` is the point data (msg.data, or the view of
+/// decode_pointcloud2). Throws Error on big-endian data or a layout that does not fit the data.
+void write_pointcloud2_pcd(const std::string& path, const PointCloud2& msg, std::string_view data, PcdFormat format);
+
 /// The PointCloud2 of a cloud: x y z FLOAT32, rgb FLOAT32 packed, label UINT32 when asked.
 PointCloud2 cloud_to_pointcloud2(const Cloud& cloud, bool with_rgb, bool with_label);
 
