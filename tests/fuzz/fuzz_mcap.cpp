@@ -1,5 +1,5 @@
 // libFuzzer target: an MCAP file as `unveil replay/info/extract` read it. The reader indexes it
-// (summary or scan), every message is fetched, and each is decoded as a PointCloud2 (and its cloud
+// (summary or scan), every message is fetched (viewed in place), and each is decoded as a PointCloud2 (and its cloud
 // built) and as a TFMessage. Any outcome but a value or unveil::Error is a finding; so is a
 // non-Error exception, and a cloud whose size disagrees with its width and height.
 #include <cstdio>
@@ -16,11 +16,18 @@ void fail(const char* what) {
   std::abort();
 }
 
-void decode_all(const std::string& bytes) {
+void decode_all(std::string_view bytes) {
   try {
     const unveil::PointCloud2 m = unveil::decode_pointcloud2(bytes, unveil::RosEncoding::cdr);
     const unveil::PcdCloud pc = unveil::pointcloud2_to_cloud(m);
     if (pc.cloud.size() != static_cast<std::size_t>(m.width) * m.height) fail("cloud size != width * height");
+  } catch (const unveil::Error&) {
+  }
+  try {  // the in-place route of replay: the point data viewed, every 3rd point converted
+    std::string_view points;
+    const unveil::PointCloud2 m = unveil::decode_pointcloud2(bytes, unveil::RosEncoding::cdr, &points);
+    const unveil::PcdCloud pc = unveil::pointcloud2_to_cloud(m, points, 3);
+    if (pc.cloud.size() != (static_cast<std::size_t>(m.width) * m.height + 2) / 3) fail("every-3rd cloud size");
   } catch (const unveil::Error&) {
   }
   try {
@@ -36,7 +43,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const unveil::McapReader r(std::string(reinterpret_cast<const char*>(data), size), "fuzz.mcap");
     for (const auto& ref : r.messages()) {
       try {
-        decode_all(r.message_data(ref));
+        decode_all(r.message_view(ref));
       } catch (const unveil::Error&) {
       }
     }
