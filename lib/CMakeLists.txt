@@ -32,7 +32,7 @@ target_include_directories(unveil PUBLIC
 # Public: the control law, Eigen (control, robot) and PCL's point types (perception). Private: the rest.
 target_link_libraries(unveil
   PUBLIC unveil_control Eigen3::Eigen unveil_pcl OpenMP::OpenMP_CXX
-  PRIVATE opencv_core opencv_imgproc yaml-cpp nlohmann_json::nlohmann_json PkgConfig::FLANN
+  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs yaml-cpp nlohmann_json::nlohmann_json PkgConfig::FLANN
           PkgConfig::ZSTD PkgConfig::LZ4)
 
 include(CMakePackageConfigHelpers)

@@ -48,6 +48,7 @@ struct Options {
   bool input_options_but_config_given = false;
   ReplayInputOptions input;  ///< PCD directories and bags (replay_inputs.hpp)
   bool input_options_given = false;
+  std::string views;  ///< --views DIR: one PNG per frame (replay_lines.hpp)
 };
 
 long parse_count(const std::string& text, const std::string& what, long lo) { return parse_integer(text, what, lo, 1e9); }
@@ -146,6 +147,11 @@ Outcome process_frame(const Options& o, const sim::Recording& rec, const sim::Vi
     j["r_hat_clamped"] = pr.v2.r_hat_clamped;
     j["lever_clamped"] = pr.v2.lever_clamped;
     if (o.clamps) add_clamps(j, pr, rec.setup.control);
+    if (!o.views.empty()) {
+      const Eigen::Vector3d p_r = lf.T_world_cam.inverse() * rec.setup.roi_center_world;
+      write_view(o.views, f.index, {&lf.pcd.cloud, 1, &pr.ooi, &pr.obstacles, combine_control(p_r, pr.v2, rec.setup.control),
+                                    p_r, rec.setup.control});
+    }
     out.ok = true;
     out.line = j.dump();
   } catch (const std::exception& e) {
@@ -242,11 +248,15 @@ int run(const Options& o) {
   const bool persistent = o.controller == "persistent-unveil";
   if (!persistent && o.controller != "paper")
     throw Error("--controller: '" + o.controller + "' must be paper or persistent-unveil");
+  if (!o.views.empty()) {
+    if (persistent) throw Error("--views: only with --controller paper");
+    prepare_views_dir(o.views);
+  }
   if (!is_vine_recording(o.dir)) {
     if (persistent)
       throw Error(o.dir + ": --controller persistent-unveil replays recordings of unveil vine --out (it needs the "
                   "arm's camera pose and the ROI of every frame)");
-    return run_replay_input(o.dir, o.input, o.jobs, o.shard, o.threads);
+    return run_replay_input(o.dir, o.input, o.jobs, o.shard, o.threads, o.views);
   }
   if (persistent ? o.input_options_but_config_given : o.input_options_given)
     throw Error(o.dir + ": a recording of unveil vine --out takes its ROI and parameters from summary.json" +
@@ -306,6 +316,12 @@ const Registrar reg("replay",
                                      "`persistent:` section)");
                       sub.add_flag("--clamps", o->clamps,
                                    "add the share of v_c2 carried by the r_hat_min / lever_min clamps (slow: every pair)");
+                      sub.add_option("--views", o->views,
+                                     "DIR: also write one PNG per frame, DIR/NNNNNN.png (NNNNNN: the recording's frame "
+                                     "number, else the frame's index in the input), the picture unveil view draws of "
+                                     "the frame's processed cloud (undersampled by --every) and ROI; unorganized clouds "
+                                     "projected with the D435 intrinsics; written by whichever job processes the frame; "
+                                     "--controller paper only");
                       add_replay_input_options(sub, o->input);
                       return [o, &sub] {
                         o->input_options_given = o->input.any_given(sub);

@@ -1,4 +1,5 @@
 #include "replay_inputs.hpp"
+#include "replay_lines.hpp"
 
 #include <omp.h>
 
@@ -113,6 +114,7 @@ struct FrameJob {
   ControlParams control;
   std::optional<Eigen::Vector3d> roi_cam, roi_world;
   int threads = 0;
+  std::string views;  ///< --views DIR, or empty
 };
 
 FrameJob frame_job(const ReplayInputOptions& o, int threads) {
@@ -153,6 +155,8 @@ std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob&
   }
   const ControlOutput out = control_law_pruned(p_r, pts.ooi, pts.obstacles, job.control, kFastestPrune, job.threads);
   const auto t3 = std::chrono::steady_clock::now();
+  if (!job.views.empty())
+    write_view(job.views, static_cast<long>(i), {&pc.cloud, job.every, &pts.ooi, &pts.obstacles, out, p_r, job.control});
   const auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
   nlohmann::json j;
   j["index"] = i;
@@ -220,12 +224,13 @@ std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const R
 }
 
 int run_replay_input(const std::string& input, const ReplayInputOptions& o, const std::string& jobs_text,
-                     const std::string& shard, int threads) {
+                     const std::string& shard, int threads, const std::string& views) {
   std::error_code ec;
   if (!fs::exists(input, ec)) throw Error(input + ": no such file or directory");
   const int jobs = static_cast<int>(parse_integer(jobs_text, "--jobs", 1, 1e9));
   if (threads < 0) throw Error("--threads = " + std::to_string(threads) + ": must be >= 0 (0: all)");
   FrameJob job = frame_job(o, jobs > 1 ? 1 : threads);
+  job.views = views;
   const std::unique_ptr<FrameSource> src = open_frame_source(input, o);
   const auto [first, last] = shard_range(shard, src->size());
   const long n = static_cast<long>(last - first);

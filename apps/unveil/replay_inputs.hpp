@@ -61,8 +61,9 @@ class FrameSource {
 /// The frame source for `input` (a PCD directory; io/ adds the bags).
 std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const ReplayInputOptions& o);
 
-/// `unveil replay INPUT` for every input but a vine recording: one JSON line per frame on stdout.
+/// `unveil replay INPUT` for every input but a vine recording: one JSON line per frame on stdout;
+/// with `views` (a directory, prepared by prepare_views_dir) also one PNG per frame (write_view).
 int run_replay_input(const std::string& input, const ReplayInputOptions& o, const std::string& jobs,
-                     const std::string& shard, int threads);
+                     const std::string& shard, int threads, const std::string& views = "");
 
 }  // namespace unveil::app
