@@ -4,6 +4,7 @@ add_executable(unveil_tests main.cpp support.cpp mcap_writer.cpp ${UNVEIL_TEST_S
 unveil_set_options(unveil_tests)
 target_link_libraries(unveil_tests PRIVATE unveil::unveil Catch2::Catch2 nlohmann_json::nlohmann_json yaml-cpp
   PkgConfig::ZSTD PkgConfig::LZ4)  # the MCAP writer of test_io_mcap.cpp
+target_link_libraries(unveil_tests PRIVATE opencv_core opencv_imgcodecs)  # test_cli_view.cpp reads the PNGs
 target_compile_definitions(unveil_tests PRIVATE
   UNVEIL_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   UNVEIL_EXE="$<$<TARGET_EXISTS:unveil_cli>:$<TARGET_FILE:unveil_cli>>")
