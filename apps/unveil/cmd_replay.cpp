@@ -319,9 +319,9 @@ const Registrar reg("replay",
                       sub.add_option("--views", o->views,
                                      "DIR: also write one PNG per frame, DIR/NNNNNN.png (NNNNNN: the recording's frame "
                                      "number, else the frame's index in the input), the picture unveil view draws of "
-                                     "the frame's processed cloud (undersampled by --every) and ROI; unorganized clouds "
-                                     "projected with the D435 intrinsics; written by whichever job processes the frame; "
-                                     "--controller paper only");
+                                     "the frame's processed cloud (PCD directory or bag: undersampled by --every) and ROI; "
+                                     "unorganized clouds projected with the D435 intrinsics; written by whichever job "
+                                     "processes the frame; --controller paper only");
                       add_replay_input_options(sub, o->input);
                       return [o, &sub] {
                         o->input_options_given = o->input.any_given(sub);
