@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include "unveil/control/barrier.hpp"
 #include "unveil/core/error.hpp"
@@ -42,6 +43,14 @@ sim::Intrinsics small_camera(int w, int h, double f) {
   K.width = w;
   K.height = h;
   return K;
+}
+
+// n points in front of the camera, in a box around the optical axis.
+Points test_points(std::mt19937& rng, int n) {
+  std::uniform_real_distribution<double> xy(-0.3, 0.3), z(0.2, 1.5);
+  Points p;
+  for (int k = 0; k < n; ++k) p.emplace_back(xy(rng), xy(rng), z(rng));
+  return p;
 }
 
 // An unorganized cloud of one dark obstacle point on the ray of pixel (u, v), 1 m away.
@@ -262,4 +271,30 @@ TEST_CASE("frame view: the legend is drawn only when asked; bad input throws", "
   params.every = 1;
   params.intrinsics.fx = -1.0;
   CHECK_THROWS_AS(draw_frame_view(c, pts.ooi, pts.obstacles, ControlOutput{}, std::nullopt, params), Error);
+}
+
+TEST_CASE("frame view: obstacle_min_r_hat equals the minimum of pair_terms over every pair", "[frame_view]") {
+  std::mt19937 rng(7);
+  ControlParams control;
+  std::uniform_real_distribution<double> t(0.05, 1.1), off(-0.015, 0.015);
+  Points ooi = test_points(rng, 40);  // a small cluster, so that the box around it leaves most obstacles out
+  for (Eigen::Vector3d& p : ooi) p = 0.1 * p + Eigen::Vector3d(0.05, -0.02, 0.5);
+  Points obstacles;
+  for (int k = 0; k < 3000; ++k) {  // near the rays (in front, beside, behind) and anywhere
+    const Eigen::Vector3d& p_i = ooi[static_cast<std::size_t>(k) % ooi.size()];
+    obstacles.push_back(k % 3 == 0 ? test_points(rng, 1)[0] : Eigen::Vector3d(t(rng) * p_i + Eigen::Vector3d(off(rng), off(rng), off(rng))));
+  }
+  const std::vector<double> got = obstacle_min_r_hat(ooi, obstacles, control);
+  long pushing = 0;
+  for (std::size_t j = 0; j < obstacles.size(); ++j) {
+    double want = std::numeric_limits<double>::infinity();
+    for (const Eigen::Vector3d& p_i : ooi) {
+      const PairTerms pt = pair_terms(p_i, obstacles[j], control);
+      if (pt.contributes) want = std::min(want, pt.r_hat);
+    }
+    CHECK(got[j] == want);
+    pushing += std::isfinite(want) ? 1 : 0;
+  }
+  CHECK(pushing > 300);
+  CHECK(pushing < 2500);
 }

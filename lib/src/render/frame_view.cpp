@@ -185,11 +185,23 @@ Rgb FrameImage::at(int u, int v) const {
 
 std::vector<double> obstacle_min_r_hat(const Points& ooi, const Points& obstacles, const ControlParams& control) {
   std::vector<double> r_min(obstacles.size(), std::numeric_limits<double>::infinity());
+  // A contributing obstacle lies within d_c + d_0 of a segment camera -> p_i, so inside the box
+  // around the camera and the OOI points grown by that much (and a little for rounding): the
+  // obstacles outside it skip pair_terms, which decides for the others.
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p_i : ooi)
+    if (is_valid_point(p_i)) {
+      lo = lo.cwiseMin(p_i);
+      hi = hi.cwiseMax(p_i);
+    }
+  const double grow = 1.01 * (control.d_c + control.d_0) + 1e-9;
+  lo.array() -= grow;
+  hi.array() += grow;
   const long m = static_cast<long>(obstacles.size());
 #pragma omp parallel for schedule(dynamic, 256)
   for (long j = 0; j < m; ++j) {
     const Eigen::Vector3d& p_o = obstacles[static_cast<std::size_t>(j)];
-    if (!is_valid_point(p_o)) continue;
+    if (!is_valid_point(p_o) || (p_o.array() < lo.array()).any() || (p_o.array() > hi.array()).any()) continue;
     double best = std::numeric_limits<double>::infinity();
     for (const Eigen::Vector3d& p_i : ooi) {
       const PairTerms t = pair_terms(p_i, p_o, control);

@@ -92,7 +92,8 @@ struct FrameImage {
 
 /// For each obstacle point: the smallest r_hat of eq. (6) over the pairs it forms with the OOI
 /// points that contribute (pair_terms().contributes), or +inf when it pushes on no ray. Every pair
-/// through pair_terms() (O(n m), parallel over the obstacles with OpenMP).
+/// of an obstacle inside the box around the camera and the OOI points grown by d_c + d_0 (where
+/// every contributing obstacle lies) goes through pair_terms(); parallel over the obstacles.
 std::vector<double> obstacle_min_r_hat(const Points& ooi, const Points& obstacles, const ControlParams& control);
 
 /// The picture of `frame` classified as `ooi` and `obstacles` (the points the controller used, each
