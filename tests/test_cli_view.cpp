@@ -201,7 +201,7 @@ TEST_CASE("view: bad input is a one-line error and writes nothing", "[view]") {
         "'" + good + "' '" + dir + "/no/such/dir/out.png'", "'" + good + "' '" + out + "' --roi 1,2",
         "'" + good + "' '" + out + "' --roi 0,0,x", "'" + good + "' '" + out + "' --intrinsics 1,2,3",
         "'" + good + "' '" + out + "' --intrinsics 100,100,80,60,0,120", "'" + good + "' '" + out + "' --every -1",
-        "'" + good + "' '" + out + "' --d0 -1"}) {
+        "'" + good + "' '" + out + "' --d0 -1", "'" + good + "' -"}) {
     const auto r = test::run_unveil("view " + args);
     INFO(args << ": " << r.err);
     CHECK(one_line(r));

@@ -40,6 +40,7 @@ sim::Intrinsics parse_intrinsics(const std::string& text) {
 }
 
 int run(const Options& o) {
+  if (o.output == "-") throw Error("out: '-': the PNG goes to a file (stdout carries the JSON line)");
   FrameViewParams params;
   params.intrinsics = parse_intrinsics(o.intrinsics);
   if (o.every < 0 || o.every > 64) throw Error("--every = " + std::to_string(o.every) + ": must be in [0, 64] (0: auto)");
@@ -87,7 +88,7 @@ const Registrar reg(
                      "PCD: labeled (label 1 = OOI, used as is) or with rgb only (then the segment stage runs with its "
                      "default options, as unveil replay does for unlabelled clouds)")
           ->required();
-      sub.add_option("out", o->output, "the PNG to write (through a temporary name and a rename)")->required();
+      sub.add_option("out", o->output, "the PNG file to write (through a temporary name and a rename; not -, stdout carries the JSON line)")->required();
       sub.add_option("--roi", o->roi,
                      "ROI centre X,Y,Z [m] in the camera frame: drawn as a cross, and v_c1 of eq. (3) in the legend. "
                      "Default: roi: of --config; without either no ROI is drawn (v_c2 and the tint do not depend on it)");
