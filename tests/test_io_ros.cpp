@@ -142,8 +142,8 @@ TEST_CASE("PointCloud2: the K-th points read in place are the points undersample
         CHECK(sampled.has_label);
         Cloud want;
         for (std::size_t i = 0; i < full.size(); i += static_cast<std::size_t>(k)) want.push_back(full[i]);
-        if (k == 1) {
-          want.width = w;
+        if (k == 1 || (h > 1 && w % static_cast<std::uint32_t>(k) == 0)) {  // organized: the K-th columns
+          want.width = w / static_cast<std::uint32_t>(k);
           want.height = h;
         }
         check_same(sampled.cloud, want);

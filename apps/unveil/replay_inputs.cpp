@@ -168,7 +168,7 @@ std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob&
   const ControlOutput out = control_law_pruned(p_r, pts.ooi, pts.obstacles, job.control, kFastestPrune, job.threads);
   const auto t3 = std::chrono::steady_clock::now();
   if (!job.views.empty())
-    write_view(job.views, static_cast<long>(i), {&pc.cloud, job.every, &pts.ooi, &pts.obstacles, out, p_r, job.control});
+    write_view(job.views, static_cast<long>(i), {&pc.cloud, every, &pts.ooi, &pts.obstacles, out, p_r, job.control});
   const auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
   nlohmann::json j;
   j["index"] = i;

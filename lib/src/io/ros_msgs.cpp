@@ -271,8 +271,9 @@ void pointcloud2_to_cloud(const PointCloud2& m, std::string_view data, int every
   c.is_dense = false;
   const std::size_t total = static_cast<std::size_t>(m.width) * m.height, step = static_cast<std::size_t>(every);
   c.resize((total + step - 1) / step);  // points 0, K, 2K, ... of the row-major grid
-  if (every == 1) {
-    c.width = m.width;
+  if (every == 1 || (m.height > 1 && m.width % static_cast<std::uint32_t>(every) == 0)) {
+    // The K-th points of the grid are then its columns 0, K, 2K, ... of every row.
+    c.width = m.width / static_cast<std::uint32_t>(every);
     c.height = m.height;
   } else {
     c.width = static_cast<std::uint32_t>(c.size());

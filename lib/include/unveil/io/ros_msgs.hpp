@@ -82,8 +82,10 @@ std::string encode_tf_message_cdr(const std::vector<TransformStamped>& tfs);
 PcdCloud pointcloud2_to_cloud(const PointCloud2& msg);
 /// The same from the layout of `msg` and point data `data` (e.g. viewed by decode_pointcloud2),
 /// keeping only the points 0, K, 2K, ... of the row-major grid for `every` = K > 1: exactly the
-/// points `undersample(cloud, K)` would look at, in their order, invalid ones included (the cloud is
-/// then unorganized). A full frame's points are then read once, and only the K-th.
+/// points `undersample(cloud, K)` would look at, in their order, invalid ones included. The cloud
+/// stays organized (width / K x height, as `unveil render --every K`) when K divides the width of
+/// an organized cloud, and is unorganized otherwise. A full frame's points are then read once, and
+/// only the K-th.
 PcdCloud pointcloud2_to_cloud(const PointCloud2& msg, std::string_view data, int every);
 /// The same into `out`, whose memory is reused: a loop over the frames of a recording then writes
 /// to memory already mapped instead of fresh pages every frame (a page fault every 4 KiB).
