@@ -33,7 +33,14 @@ target_include_directories(unveil PUBLIC
 target_link_libraries(unveil
   PUBLIC unveil_control Eigen3::Eigen unveil_pcl OpenMP::OpenMP_CXX
   PRIVATE opencv_core opencv_imgproc yaml-cpp nlohmann_json::nlohmann_json PkgConfig::FLANN
-          PkgConfig::ZSTD PkgConfig::LZ4)
+          PkgConfig::ZSTD PkgConfig::LZ4 ${UNVEIL_ROS1_LIBRARIES})
+# ROS 1 bags: rosbag_storage's headers (and the ROS 2 pluginlib ones its bag.h pulls in) for this
+# one file, as system headers.
+set(UNVEIL_ROS1_FLAGS)
+foreach(dir ${UNVEIL_ROS1_INCLUDE_DIRS})
+  list(APPEND UNVEIL_ROS1_FLAGS -isystem ${dir})
+endforeach()
+set_source_files_properties(src/io/rosbag1.cpp PROPERTIES COMPILE_OPTIONS "${UNVEIL_ROS1_FLAGS}")
 
 include(CMakePackageConfigHelpers)
 install(TARGETS unveil_control unveil unveil_pcl EXPORT unveilTargets

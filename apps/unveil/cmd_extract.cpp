@@ -1,4 +1,4 @@
-// unveil extract INPUT --topic T OUT_DIR: the clouds of one PointCloud2 topic of a ROS 2 recording
+// unveil extract INPUT --topic T OUT_DIR: the clouds of one PointCloud2 topic of a ROS recording (ROS 2 or 1)
 // as OUT_DIR/<sec>.<nsec>.pcd (binary_compressed; x y z, rgb and label as the message has them;
 // organized clouds stay organized) and, when tf gives the camera in the world frame, the camera
 // trajectory as OUT_DIR/poses.tum, matched to the files by their stamps: `unveil replay OUT_DIR
@@ -34,7 +34,7 @@ int run(const Options& o) {
   std::string pose_error;
   for (std::size_t i = 0; i < messages.size(); ++i) {
     try {
-      const PointCloud2 msg = decode_pointcloud2(bag.data(messages[i]), RosEncoding::cdr);
+      const PointCloud2 msg = bag.pointcloud2(messages[i]);
       const PcdCloud pc = pointcloud2_to_cloud(msg);
       char name[64];
       std::snprintf(name, sizeof name, "%lld.%09u.pcd", static_cast<long long>(msg.stamp.sec), msg.stamp.nsec);
@@ -64,11 +64,11 @@ int run(const Options& o) {
 }
 
 const Registrar reg("extract",
-                    "The clouds of one PointCloud2 topic of a ROS 2 recording as OUT_DIR/<sec>.<nsec>.pcd, and the camera "
+                    "The clouds of one PointCloud2 topic of a ROS recording (.mcap, rosbag2 directory or ROS 1 .bag) as OUT_DIR/<sec>.<nsec>.pcd, and the camera "
                     "poses from tf as OUT_DIR/poses.tum",
                     [](CLI::App& sub) -> std::function<int()> {
                       auto o = std::make_shared<Options>();
-                      sub.add_option("input", o->input, "the recording: FILE.mcap or a rosbag2 directory")->required();
+                      sub.add_option("input", o->input, "the recording: FILE.mcap, a rosbag2 directory or FILE.bag (ROS 1)")->required();
                       sub.add_option("out_dir", o->out_dir, "the directory to write")->required();
                       sub.add_option("--topic", o->topic, "the PointCloud2 topic (needed when the recording holds several)");
                       sub.add_option("--world-frame", o->world_frame, "the tf frame of poses.tum (default world)");

@@ -1,4 +1,4 @@
-// unveil info INPUT: what a ROS 2 recording holds (as `ros2 bag info`): topics, message types,
+// unveil info INPUT: what a ROS recording holds (as `ros2 bag info` / `rosbag info`): topics, message types,
 // counts and time span, as JSON on stdout.
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -38,10 +38,10 @@ int run(const std::string& input) {
   return 0;
 }
 
-const Registrar reg("info", "What a ROS 2 recording (.mcap or rosbag2 directory) holds: topics, types, counts, time span (JSON)",
+const Registrar reg("info", "What a ROS recording (.mcap, rosbag2 directory or ROS 1 .bag) holds: topics, types, counts, time span (JSON)",
                     [](CLI::App& sub) -> std::function<int()> {
                       auto input = std::make_shared<std::string>();
-                      sub.add_option("input", *input, "the recording: FILE.mcap or a rosbag2 directory")->required();
+                      sub.add_option("input", *input, "the recording: FILE.mcap, a rosbag2 directory or FILE.bag (ROS 1)")->required();
                       return [input] { return run(*input); };
                     });
 

@@ -61,7 +61,7 @@ class PcdDirectorySource : public FrameSource {
   bool by_stamp_ = true;
 };
 
-/// The PointCloud2 messages of one topic of a ROS 2 recording, the camera poses from its tf.
+/// The PointCloud2 messages of one topic of a ROS recording (ROS 2 or ROS 1), the camera poses from its tf.
 class BagSource : public FrameSource {
  public:
   BagSource(const std::string& input, const ReplayInputOptions& o, bool need_tf)
@@ -72,7 +72,7 @@ class BagSource : public FrameSource {
   std::size_t size() const override { return messages_.size(); }
   InputFrame frame(std::size_t) const override { return {topic_, std::nullopt}; }
   LoadedFrame load(std::size_t i) const override {
-    const PointCloud2 msg = decode_pointcloud2(bag_.data(messages_[i]), RosEncoding::cdr);
+    const PointCloud2 msg = bag_.pointcloud2(messages_[i]);
     return {pointcloud2_to_cloud(msg), {topic_, msg.stamp.seconds()}, msg.frame_id, msg.stamp.nanoseconds()};
   }
   Eigen::Isometry3d pose(std::size_t, const LoadedFrame& f) const override {
@@ -215,7 +215,7 @@ std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const R
     return std::make_unique<PcdDirectorySource>(input, o.poses);
   }
   if (!fs::exists(input, ec)) throw Error(input + ": no such file or directory");
-  throw Error(input + ": not a recording unveil reads (.mcap, a rosbag2 directory, a directory of PCD files or of "
+  throw Error(input + ": not a recording unveil reads (.mcap, a rosbag2 directory, a ROS 1 .bag, a directory of PCD files or of "
                       "`unveil vine --out`)");
 }
 

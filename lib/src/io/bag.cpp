@@ -70,7 +70,8 @@ Eigen::Isometry3d TfBuffer::lookup(const std::string& target, const std::string&
 bool RosBag::is_bag(const std::string& input) {
   std::error_code ec;
   if (fs::is_directory(input, ec)) return fs::exists(fs::path(input) / "metadata.yaml", ec);
-  return fs::path(input).extension() == ".mcap";
+  const auto ext = fs::path(input).extension();
+  return ext == ".mcap" || ext == ".bag";
 }
 
 namespace {
@@ -101,12 +102,34 @@ std::vector<std::string> bag_files(const std::string& dir) {
 RosBag::RosBag(const std::string& input) : input_(input) {
   std::error_code ec;
   if (!fs::exists(input, ec)) throw Error(input + ": no such file or directory");
+  if (!fs::is_directory(input, ec) && (fs::path(input).extension() == ".bag" || looks_like_ros1_bag(input))) {
+    ros1_ = std::make_unique<Ros1Bag>(input);
+    return;
+  }
   const std::vector<std::string> paths = fs::is_directory(input, ec) ? bag_files(input) : std::vector<std::string>{input};
   for (const auto& p : paths) files_.push_back(std::make_unique<McapReader>(p));
 }
 
+std::string RosBag::data(const Message& m) const {
+  if (ros1_) return ros1_->message_data(m.index);
+  return files_[m.file]->message_data(files_[m.file]->messages()[m.index]);
+}
+
 std::vector<BagTopic> RosBag::topics() const {
   std::map<std::string, BagTopic> by_name;
+  const auto count = [&](const std::string& topic, std::uint64_t time) {
+    BagTopic& t = by_name[topic];
+    t.first_ns = t.count == 0 ? time : std::min(t.first_ns, time);
+    t.last_ns = t.count == 0 ? time : std::max(t.last_ns, time);
+    ++t.count;
+  };
+  if (ros1_) {
+    for (const auto& c : ros1_->connections()) {
+      by_name[c.topic].name = c.topic;
+      by_name[c.topic].type = c.type;
+    }
+    for (const auto& m : ros1_->messages()) count(ros1_->connections()[m.connection].topic, m.time_ns);
+  }
   for (const auto& f : files_) {
     for (const auto& c : f->channels()) {
       BagTopic& t = by_name[c.topic];
@@ -115,11 +138,7 @@ std::vector<BagTopic> RosBag::topics() const {
     }
     for (const auto& m : f->messages()) {
       const McapChannel* c = f->channel(m.channel);
-      if (!c) continue;
-      BagTopic& t = by_name[c->topic];
-      t.first_ns = t.count == 0 ? m.log_time : std::min(t.first_ns, m.log_time);
-      t.last_ns = t.count == 0 ? m.log_time : std::max(t.last_ns, m.log_time);
-      ++t.count;
+      if (c) count(c->topic, m.log_time);
     }
   }
   std::vector<BagTopic> out;
@@ -146,10 +165,16 @@ std::string RosBag::cloud_topic(const std::string& requested) const {
 
 std::vector<RosBag::Message> RosBag::messages(const std::string& topic) const {
   std::vector<std::pair<std::uint64_t, Message>> all;
+  if (ros1_)
+    for (std::size_t k = 0; k < ros1_->messages().size(); ++k) {
+      const Ros1Message& m = ros1_->messages()[k];
+      if (ros1_->connections()[m.connection].topic == topic) all.push_back({m.time_ns, Message{0, k}});
+    }
   for (std::size_t i = 0; i < files_.size(); ++i)
-    for (const auto& m : files_[i]->messages()) {
+    for (std::size_t k = 0; k < files_[i]->messages().size(); ++k) {
+      const McapMessageRef& m = files_[i]->messages()[k];
       const McapChannel* c = files_[i]->channel(m.channel);
-      if (c && c->topic == topic) all.push_back({m.log_time, Message{i, &m}});
+      if (c && c->topic == topic) all.push_back({m.log_time, Message{i, k}});
     }
   std::stable_sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<Message> out;
@@ -161,15 +186,17 @@ TfBuffer RosBag::tf() const {
   TfBuffer buf;
   for (const char* topic : {"/tf_static", "/tf"})
     for (const auto& m : messages(topic)) {
-      const McapChannel* c = files_[m.file]->channel(m.ref->channel);
-      if (c->message_encoding != "cdr") throw Error(input_ + ": " + topic + " is not CDR-encoded");
-      for (const auto& t : decode_tf_message(data(m), RosEncoding::cdr)) buf.add(t, topic[3] == '_');
+      if (!ros1_) {
+        const McapChannel* c = files_[m.file]->channel(files_[m.file]->messages()[m.index].channel);
+        if (c->message_encoding != "cdr") throw Error(input_ + ": " + topic + " is not CDR-encoded");
+      }
+      for (const auto& t : decode_tf_message(data(m), encoding())) buf.add(t, topic[3] == '_');
     }
   return buf;
 }
 
 std::string RosBag::problems() const {
-  std::string out;
+  std::string out = ros1_ ? ros1_->truncation() : std::string();
   for (const auto& f : files_)
     if (!f->truncation().empty()) out += (out.empty() ? "" : "; ") + f->truncation();
   return out;

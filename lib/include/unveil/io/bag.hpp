@@ -1,6 +1,7 @@
-// ROS 2 recordings (an .mcap file, or a rosbag2 directory holding metadata.yaml and its .mcap
-// files) as unveil uses them: the topics, the PointCloud2 messages of one topic, and the tf tree
-// of /tf and /tf_static to find the camera in the world frame at a cloud's stamp.
+// ROS recordings (a ROS 2 .mcap file or rosbag2 directory holding metadata.yaml and its .mcap
+// files, or a ROS 1 .bag file) as unveil uses them: the topics, the PointCloud2 messages of one
+// topic, and the tf tree of /tf and /tf_static to find the camera in the world frame at a cloud's
+// stamp. One interface for both kinds: the commands need no per-kind code.
 #pragma once
 #include <map>
 #include <memory>
@@ -9,6 +10,7 @@
 
 #include "unveil/io/mcap.hpp"
 #include "unveil/io/ros_msgs.hpp"
+#include "unveil/io/rosbag1.hpp"
 
 namespace unveil {
 
@@ -48,18 +50,18 @@ class TfBuffer {
   std::map<std::string, Link> links_;  ///< by child frame
 };
 
-/// A ROS 2 recording: one .mcap file, or a rosbag2 directory of them.
+/// A ROS recording: one .mcap file, a rosbag2 directory of them, or a ROS 1 .bag file.
 class RosBag {
  public:
-  /// Whether `input` is a file ending in .mcap or a directory holding metadata.yaml.
+  /// Whether `input` is a file ending in .mcap or .bag, or a directory holding metadata.yaml.
   static bool is_bag(const std::string& input);
   /// Opens and indexes the recording; throws Error with a one-line message.
   explicit RosBag(const std::string& input);
 
   /// One message of the recording.
   struct Message {
-    std::size_t file = 0;                ///< index of its .mcap file in the recording
-    const McapMessageRef* ref = nullptr;  ///< where its bytes are in that file
+    std::size_t file = 0;   ///< index of its .mcap file in the recording (0 for a ROS 1 bag)
+    std::size_t index = 0;  ///< index into that file's messages
   };
   /// The path the recording was opened from.
   const std::string& input() const { return input_; }
@@ -70,8 +72,12 @@ class RosBag {
   std::string cloud_topic(const std::string& requested) const;
   /// The messages of `topic`, in log-time order (over all files).
   std::vector<Message> messages(const std::string& topic) const;
-  /// The bytes of one message.
-  std::string data(const Message& m) const { return files_[m.file]->message_data(*m.ref); }
+  /// The serialized bytes of one message (CDR for ROS 2, ROS 1 serialization for a .bag).
+  std::string data(const Message& m) const;
+  /// The serialization of the recording's messages.
+  RosEncoding encoding() const { return ros1_ ? RosEncoding::ros1 : RosEncoding::cdr; }
+  /// One message decoded as a PointCloud2 (Error when it is not one).
+  PointCloud2 pointcloud2(const Message& m) const { return decode_pointcloud2(data(m), encoding()); }
   /// /tf and /tf_static of the whole recording.
   TfBuffer tf() const;
   /// Where a file of the recording stops short or could not be read (one line each); empty if none.
@@ -79,7 +85,8 @@ class RosBag {
 
  private:
   std::string input_;
-  std::vector<std::unique_ptr<McapReader>> files_;
+  std::vector<std::unique_ptr<McapReader>> files_;  ///< a ROS 2 recording
+  std::unique_ptr<Ros1Bag> ros1_;                    ///< or a ROS 1 bag
 };
 
 }  // namespace unveil
