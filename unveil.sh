@@ -14,6 +14,9 @@ PACKAGES=(build-essential cmake pkg-config libeigen3-dev libpcl-dev libopencv-de
           libboost-dev libomp-dev catch2 libcli11-dev libyaml-cpp-dev nlohmann-json3-dev python3-matplotlib)
 PACKAGES+=(doxygen)  # ./unveil.sh docs
 PACKAGES+=(libzstd-dev liblz4-dev)  # MCAP chunk compression (lib/src/io/mcap.cpp)
+# ROS 1 bags (lib/src/io/rosbag1.cpp); bz2 for its chunks. python3-rosbag is only for
+# data/recordings/make_bag.py, not the build.
+PACKAGES+=(librosbag-storage-dev libsensor-msgs-dev libtf2-msgs-dev libgeometry-msgs-dev libbz2-dev)
 PACKAGES+=(parallel)  # GNU parallel: the shard tests (tests/test_shards.cpp)
 BUILD_DIR=${UNVEIL_BUILD_DIR:-build}
 JOBS=$(nproc 2>/dev/null || echo 2)

@@ -26,23 +26,5 @@ endif()
 if(UNVEIL_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)
 endif()
-# ROS 1 bags (io/rosbag1.cpp): Debian's rosbag_storage (librosbag-storage-dev) and its message
-# serialization. Its bag.h includes pluginlib, which Debian ships from ROS 2 with its own include
-# directories; rosbag_storage's pkg-config file names a pluginlib.pc that Debian does not ship, and
-# its catkin config runs ament's Python, so both are found here by hand. Only io/rosbag1.cpp sees
-# these headers (lib/CMakeLists.txt), and the libraries are linked privately.
-set(UNVEIL_ROS1_INCLUDE_DIRS)
-foreach(header pluginlib/class_loader.hpp class_loader/multi_library_class_loader.hpp rcpputils/shared_library.hpp
-               rcutils/shared_library.h ament_index_cpp/get_package_prefix.hpp)
-  string(REGEX REPLACE "/.*" "" pkg "${header}")
-  string(MAKE_C_IDENTIFIER "UNVEIL_ROS1_${pkg}_DIR" var)
-  find_path(${var} ${header} PATH_SUFFIXES ${pkg} REQUIRED)
-  list(APPEND UNVEIL_ROS1_INCLUDE_DIRS ${${var}})
-endforeach()
-find_path(UNVEIL_ROSBAG_INCLUDE_DIR rosbag/bag.h REQUIRED)
-set(UNVEIL_ROS1_LIBRARIES)
-foreach(lib rosbag_storage roscpp_serialization rostime bz2)
-  string(MAKE_C_IDENTIFIER "UNVEIL_LIB_${lib}" var)
-  find_library(${var} ${lib} REQUIRED)
-  list(APPEND UNVEIL_ROS1_LIBRARIES ${${var}})
-endforeach()
+# ROS 1 bags (io/rosbag1.cpp): UNVEIL_ROS1_INCLUDE_DIRS and UNVEIL_ROS1_LIBRARIES.
+include(${CMAKE_CURRENT_LIST_DIR}/UnveilRos1.cmake)

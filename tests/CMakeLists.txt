@@ -10,6 +10,16 @@ target_compile_definitions(unveil_tests PRIVATE
 if(TARGET unveil_cli)
   add_dependencies(unveil_tests unveil_cli)
 endif()
+# test_io_rosbag1.cpp checks the ROS 1 reader against the ROS message headers' own deserialization
+# and writes a bag with rosbag_storage's writer: the ROS headers for that file alone.
+set(UNVEIL_TEST_ROS1_FLAGS)
+foreach(dir ${UNVEIL_ROS1_INCLUDE_DIRS})
+  list(APPEND UNVEIL_TEST_ROS1_FLAGS -isystem ${dir})
+endforeach()
+set_source_files_properties(test_io_rosbag1.cpp PROPERTIES COMPILE_OPTIONS "${UNVEIL_TEST_ROS1_FLAGS}")
+find_library(UNVEIL_LIB_cpp_common cpp_common REQUIRED)
+find_library(UNVEIL_LIB_console_bridge console_bridge REQUIRED)
+target_link_libraries(unveil_tests PRIVATE ${UNVEIL_ROS1_LIBRARIES} ${UNVEIL_LIB_cpp_common} ${UNVEIL_LIB_console_bridge})
 include(Catch)
 catch_discover_tests(unveil_tests)
 

@@ -53,9 +53,16 @@ add_library(unveil_ros_readers STATIC ${UNVEIL_ROOT}/lib/src/io/mcap.cpp ${UNVEI
 target_compile_options(unveil_ros_readers PRIVATE ${UNVEIL_FUZZ_SANITIZERS} -fsanitize=fuzzer-no-link)
 target_link_libraries(unveil_ros_readers PUBLIC unveil_parsers PkgConfig::ZSTD PkgConfig::LZ4)
 
-foreach(target fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers fuzz_mcap)
+# ROS 1 bags: the scan and Debian's rosbag_storage (not instrumented: its crashes still show).
+include(${UNVEIL_ROOT}/cmake/UnveilRos1.cmake)
+add_library(unveil_rosbag1_reader STATIC ${UNVEIL_ROOT}/lib/src/io/rosbag1.cpp)
+target_include_directories(unveil_rosbag1_reader SYSTEM PRIVATE ${UNVEIL_ROS1_INCLUDE_DIRS})
+target_compile_options(unveil_rosbag1_reader PRIVATE ${UNVEIL_FUZZ_SANITIZERS} -fsanitize=fuzzer-no-link)
+target_link_libraries(unveil_rosbag1_reader PUBLIC unveil_ros_readers ${UNVEIL_ROS1_LIBRARIES})
+
+foreach(target fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers fuzz_mcap fuzz_rosbag1)
   add_executable(${target} ${target}.cpp)
   target_compile_options(${target} PRIVATE ${UNVEIL_FUZZ_SANITIZERS} -fsanitize=fuzzer)
   target_link_options(${target} PRIVATE ${UNVEIL_FUZZ_SANITIZERS} -fsanitize=fuzzer)
-  target_link_libraries(${target} PRIVATE unveil_parsers unveil_ros_readers)
+  target_link_libraries(${target} PRIVATE unveil_parsers unveil_ros_readers unveil_rosbag1_reader)
 endforeach()

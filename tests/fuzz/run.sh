@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets in build-fuzz/ (clang, ASan + UBSan) and runs each for SECONDS.
 #   tests/fuzz/run.sh [SECONDS] [TARGET...]      default: 60 s each, every target
-#   targets: fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers fuzz_mcap
+#   targets: fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers fuzz_mcap fuzz_rosbag1
 # Each target starts from its seed corpus tests/fuzz/corpus/<target>/ (never written to) and keeps
 # what it finds in build-fuzz/corpus/<target>/ for the next run. A crash, sanitizer report, leak or
 # timeout leaves its input in build-fuzz/artifacts/<target>/ and makes the script exit 1.
@@ -14,7 +14,7 @@ cd "$(dirname "$0")/../.."
 
 SECONDS_EACH=${1:-60}
 shift || true
-ALL_TARGETS=(fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers fuzz_mcap)
+ALL_TARGETS=(fuzz_pcd fuzz_control_yaml fuzz_scene_yaml fuzz_cli_numbers fuzz_mcap fuzz_rosbag1)
 TARGETS=("$@")
 [[ ${#TARGETS[@]} -eq 0 ]] && TARGETS=("${ALL_TARGETS[@]}")
 BUILD_DIR=${UNVEIL_FUZZ_BUILD_DIR:-build-fuzz}
@@ -58,8 +58,8 @@ if [[ ! -f $BUILD_DIR/CMakeCache.txt ]]; then
 fi
 nice -n 10 cmake --build "$BUILD_DIR" -j "$JOBS" -- --no-print-directory >/dev/null
 
-declare -A MAX_LEN=([fuzz_pcd]=24576 [fuzz_control_yaml]=4096 [fuzz_scene_yaml]=8192 [fuzz_cli_numbers]=256 [fuzz_mcap]=8192)
-declare -A DICT=([fuzz_pcd]=tests/fuzz/pcd.dict [fuzz_control_yaml]=tests/fuzz/yaml.dict [fuzz_scene_yaml]=tests/fuzz/yaml.dict [fuzz_cli_numbers]= [fuzz_mcap]=)
+declare -A MAX_LEN=([fuzz_pcd]=24576 [fuzz_control_yaml]=4096 [fuzz_scene_yaml]=8192 [fuzz_cli_numbers]=256 [fuzz_mcap]=8192 [fuzz_rosbag1]=16384)
+declare -A DICT=([fuzz_pcd]=tests/fuzz/pcd.dict [fuzz_control_yaml]=tests/fuzz/yaml.dict [fuzz_scene_yaml]=tests/fuzz/yaml.dict [fuzz_cli_numbers]= [fuzz_mcap]= [fuzz_rosbag1]=)
 
 export ASAN_OPTIONS=${ASAN_OPTIONS:-halt_on_error=1:detect_leaks=1:allocator_may_return_null=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}

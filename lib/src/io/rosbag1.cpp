@@ -114,7 +114,7 @@ std::uint64_t time_ns(const Record& r, const char* name) {
 }
 
 /// Decompresses a chunk, as far as its bytes go: at most `size` bytes; `error` says why it stopped
-/// short (a cut-short or damaged stream), empty when the stream was whole.
+/// short (a cut-short or damaged stream), empty when the stream was whole (whatever its length).
 std::string inflate(const std::string& compression, const unsigned char* src, std::uint64_t n, std::uint64_t size,
                     std::string& error) {
   error.clear();
@@ -162,8 +162,6 @@ std::string inflate(const std::string& compression, const unsigned char* src, st
   } else {
     throw Error("chunk compression '" + quote_for_message(compression) + "' is not supported (none, bz2 or lz4)");
   }
-  if (error.empty() && out.size() != size)
-    error = "decompressed to " + std::to_string(out.size()) + " bytes, not the stored " + std::to_string(size);
   return out;
 }
 
@@ -337,6 +335,8 @@ void Ros1Bag::Impl::scan() {
         std::string why;
         std::string bytes = inflate(c.compression, data + c.data_pos, c.data_len, c.size, why);
         if (open) c.size = bytes.size();
+        else if (why.empty() && bytes.size() != c.size)
+          why = "decompressed to " + std::to_string(bytes.size()) + " bytes, not the stored " + std::to_string(c.size);
         chunks.push_back(c);
         chunk_positions.insert(pos);
         at.clear();
