@@ -14,7 +14,7 @@ foreach(header pluginlib/class_loader.hpp class_loader/multi_library_class_loade
 endforeach()
 find_path(UNVEIL_ROSBAG_INCLUDE_DIR rosbag/bag.h REQUIRED)
 set(UNVEIL_ROS1_LIBRARIES)
-foreach(lib rosbag_storage roscpp_serialization rostime bz2)
+foreach(lib rosbag_storage roscpp_serialization rostime cpp_common console_bridge bz2)
   string(MAKE_C_IDENTIFIER "UNVEIL_LIB_${lib}" var)
   find_library(${var} ${lib} REQUIRED)
   list(APPEND UNVEIL_ROS1_LIBRARIES ${${var}})

@@ -4,6 +4,10 @@
 // every complete message before the cut is there. Chunks may be uncompressed, bz2 or lz4. Every
 // size read from the file is checked against the file before it is used, and the index is checked
 // against the records before rosbag_storage is given the file. The ROS headers stay in the .cpp.
+// The message bytes are decoded by io/ros_msgs (decode_pointcloud2 / decode_tf_message with
+// RosEncoding::ros1), not by the ROS message types: the same bounds-checked, fuzzed decoders and
+// the same PointCloud2 -> cloud conversion as the MCAP route, and no ROS type beyond this reader
+// (tests/test_io_rosbag1.cpp checks them against sensor_msgs' own deserialization).
 #pragma once
 #include <cstdint>
 #include <memory>
