@@ -554,3 +554,39 @@ TEST_CASE("replay FILE.bag written by rosbag_storage's writer, one PointCloud2 t
   for (const auto& line : same_replays("'" + path + "'" + args, "'" + mcap_path() + "' --topic " + kMcapTopic + args))
     CHECK(line.at("source") == "/points");
 }
+
+TEST_CASE("ROS 1 bag: the fuzz seeds of python3-rosbag, every chunk compression, whole and cut", "[io][rosbag1]") {
+  std::size_t whole = 0, cut = 0;
+  for (const auto& e : fs::directory_iterator(test::source_path("tests/fuzz/corpus/fuzz_rosbag1"))) {
+    const std::string name = e.path().filename().string();
+    INFO(name);
+    if (name == "header_only.bag") {
+      const Ros1Bag r(e.path().string());
+      CHECK(r.messages().empty());
+      CHECK_FALSE(r.truncation().empty());
+      continue;
+    }
+    const Ros1Bag file(e.path().string()), mem(test::read_file(e.path().string()), name);
+    REQUIRE(file.messages().size() == mem.messages().size());
+    for (std::size_t i = 0; i < file.messages().size(); ++i) CHECK(file.message_data(i) == mem.message_data(i));
+    if (name.find("_cut_") == std::string::npos && name.find("_no_index") == std::string::npos) {
+      ++whole;
+      CHECK(file.used_index());
+      CHECK(file.truncation().empty());
+      REQUIRE(file.messages().size() == 3);  // /tf, /points, /tf
+      const PointCloud2 c = decode_pointcloud2(file.message_data(1), RosEncoding::ros1);
+      CHECK(c.width == 3);
+      CHECK(c.data == std::string("\x00\x01\x02\x03\x04\x05\x06\x07\x08\x09\x0a\x0b\x0c\x0d\x0e\x0f"
+                                  "\x10\x11\x12\x13\x14\x15\x16\x17\x18\x19\x1a\x1b\x1c\x1d\x1e\x1f"
+                                  "\x20\x21\x22\x23\x24\x25\x26\x27\x28\x29\x2a\x2b\x2c\x2d\x2e\x2f", 48));
+      CHECK(decode_tf_message(file.message_data(0), RosEncoding::ros1).at(0).T.translation() == Eigen::Vector3d(1, 2, 3));
+    } else {
+      ++cut;
+      CHECK_FALSE(file.used_index());
+      CHECK_FALSE(file.truncation().empty());
+      if (name.find("_no_index") != std::string::npos) CHECK(file.messages().size() == 3);  // every chunk is whole
+    }
+  }
+  CHECK(whole == 6);  // none, lz4, bz2; one chunk and many
+  CHECK(cut == 12);
+}

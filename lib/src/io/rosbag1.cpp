@@ -354,6 +354,8 @@ void Ros1Bag::Impl::scan() {
         index_conns += in_index;
       } else if (r.op == kChunkInfo) {
         info_positions.push_back(field<std::uint64_t>(r, "chunk_pos"));
+        index_ok = index_ok && field<std::uint32_t>(r, "ver") == 1 &&
+                   r.data_len == std::uint64_t{field<std::uint32_t>(r, "count")} * 8;
         index_chunks += in_index;
       } else if (r.op == kMessageData) {
         messages.push_back({field<std::uint32_t>(r, "conn"), time_ns(r, "time")});
