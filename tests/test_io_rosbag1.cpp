@@ -569,7 +569,8 @@ TEST_CASE("ROS 1 bag: the fuzz seeds of python3-rosbag, every chunk compression,
     const Ros1Bag file(e.path().string()), mem(test::read_file(e.path().string()), name);
     REQUIRE(file.messages().size() == mem.messages().size());
     for (std::size_t i = 0; i < file.messages().size(); ++i) CHECK(file.message_data(i) == mem.message_data(i));
-    if (name.find("_cut_") == std::string::npos && name.find("_no_index") == std::string::npos) {
+    const bool killed = name.find("_killed") != std::string::npos;
+    if (name.find("_cut_") == std::string::npos && name.find("_no_index") == std::string::npos && !killed) {
       ++whole;
       CHECK(file.used_index());
       CHECK(file.truncation().empty());
@@ -584,9 +585,10 @@ TEST_CASE("ROS 1 bag: the fuzz seeds of python3-rosbag, every chunk compression,
       ++cut;
       CHECK_FALSE(file.used_index());
       CHECK_FALSE(file.truncation().empty());
-      if (name.find("_no_index") != std::string::npos) CHECK(file.messages().size() == 3);  // every chunk is whole
+      if (name.find("_no_index") != std::string::npos || killed) CHECK(file.messages().size() == 3);  // every chunk is whole
+      if (killed) CHECK(file.truncation().find("no index") != std::string::npos);
     }
   }
   CHECK(whole == 6);  // none, lz4, bz2; one chunk and many
-  CHECK(cut == 12);
+  CHECK(cut == 16);  // cut mid, no index (each of the six), killed (lz4, bz2)
 }

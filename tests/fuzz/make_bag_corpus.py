@@ -5,7 +5,8 @@ hence /usr/bin/python3 (make_corpus.py writes the other targets' seeds).
 
 Small ROS 1 bags of data/recordings/make_bag.py's messages (a 3-point PointCloud2, a TFMessage)
 in every chunk compression (none, lz4, bz2) with one or several chunks, the same bags cut short
-(inside a chunk, before the index) and without their index, and a bag that is only its header.
+(inside a chunk, before the index) and without their index, the bag a killed recorder leaves (index
+position 0, the last chunk's sizes still 0), and a bag that is only its header.
 """
 import os
 import sys
@@ -32,6 +33,19 @@ def small_bag(path, compression, threshold):
     return open(path, "rb").read()
 
 
+def killed(data, index_pos):
+    """The bag as a recorder killed while writing its last chunk leaves it."""
+    b = bytearray(data[:index_pos])
+    at = b.index(b"index_pos=") + 10
+    b[at:at + 8] = bytes(8)
+    last = b.rindex(b"op=\x05") - 8  # python3-rosbag writes op first: header length, field length, op
+    hlen = int.from_bytes(b[last:last + 4], "little")
+    size = b.index(b"size=", last) + 5
+    b[size:size + 4] = bytes(4)
+    b[last + 4 + hlen:last + 8 + hlen] = bytes(4)
+    return bytes(b)
+
+
 def main():
     os.makedirs(OUT, exist_ok=True)
     tmp = os.path.join(OUT, "tmp.bag")
@@ -43,6 +57,8 @@ def main():
             index_pos = int.from_bytes(data[data.index(b"index_pos=") + 10:][:8], "little")
             open(os.path.join(OUT, name + "_cut_mid.bag"), "wb").write(data[:(4096 + 13 + index_pos) // 2])
             open(os.path.join(OUT, name + "_no_index.bag"), "wb").write(data[:index_pos])
+            if compression != "none":
+                open(os.path.join(OUT, name + "_killed.bag"), "wb").write(killed(data, index_pos))
     open(os.path.join(OUT, "header_only.bag"), "wb").write(data[:4096 + 13 + 100][:4096])
     os.remove(tmp)
 

@@ -343,7 +343,8 @@ void Ros1Bag::Impl::scan() {
         last_chunk = chunks.size() - 1;
         const std::string inner = scan_chunk(last_chunk, bytes, at);
         if (r.cut || open || !why.empty() || !inner.empty())
-          return fail_at(r.end, std::string(open ? "the chunk being written" : "the chunk") + " at byte " + std::to_string(pos) +
+          return fail_at(r.end, std::string(open ? "no index (its recorder did not close the bag); the chunk being written"
+                                                : "the chunk") + " at byte " + std::to_string(pos) +
                                     (r.cut ? " is cut short" : "") + (why.empty() ? "" : ": " + why) +
                                     (inner.empty() ? "" : "; " + inner));
       } else if (r.op == kIndexData) {
