@@ -26,3 +26,5 @@ endif()
 if(UNVEIL_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)
 endif()
+# ROS 1 bags (io/rosbag1.cpp): UNVEIL_ROS1_INCLUDE_DIRS and UNVEIL_ROS1_LIBRARIES.
+include(${CMAKE_CURRENT_LIST_DIR}/UnveilRos1.cmake)

@@ -298,11 +298,11 @@ int run(const Options& o) {
 }
 
 const Registrar reg("replay",
-                    "Offline processing of a recording (unveil vine --out, a directory of PCD files, FILE.mcap or a "
-                    "rosbag2 directory): per frame the pipeline, v_c1, v_c2 and u_c as one JSON line (frame order); --jobs, --shard I/K",
+                    "Offline processing of a recording (unveil vine --out, a directory of PCD files, FILE.mcap, a "
+                    "rosbag2 directory or a ROS 1 FILE.bag): per frame the pipeline, v_c1, v_c2 and u_c as one JSON line (frame order); --jobs, --shard I/K",
                     [](CLI::App& sub) -> std::function<int()> {
                       auto o = std::make_shared<Options>();
-                      sub.add_option("dir", o->dir, "the recording: unveil vine --out DIR, a directory of PCD files, FILE.mcap or a rosbag2 directory")->required();
+                      sub.add_option("dir", o->dir, "the recording: unveil vine --out DIR, a directory of PCD files, FILE.mcap, a rosbag2 directory or FILE.bag (ROS 1)")->required();
                       sub.add_option("--jobs", o->jobs, "frames processed in parallel (default 1)")->type_name("INT");
                       sub.add_option("--shard", o->shard,
                                      "I/K: process only the I-th (1..K) of K contiguous blocks of frames; the K outputs "

@@ -62,7 +62,7 @@ class PcdDirectorySource : public FrameSource {
   bool by_stamp_ = true;
 };
 
-/// The PointCloud2 messages of one topic of a ROS 2 recording, the camera poses from its tf.
+/// The PointCloud2 messages of one topic of a ROS recording (ROS 2 or ROS 1), the camera poses from its tf.
 class BagSource : public FrameSource {
  public:
   BagSource(const std::string& input, const ReplayInputOptions& o, bool need_tf)
@@ -78,7 +78,7 @@ class BagSource : public FrameSource {
     // converted, into the buffer of the last frame: a full frame is read once, and only where
     // undersample() would look.
     std::string_view points;
-    const PointCloud2 msg = decode_pointcloud2(bag_.data_view(messages_[i]), RosEncoding::cdr, &points);
+    const PointCloud2 msg = decode_pointcloud2(bag_.data_view(messages_[i]), bag_.encoding(), &points);
     out.every_done = std::max(1, every_);
     pointcloud2_to_cloud(msg, points, out.every_done, out.pc);
     out.info = {topic_, msg.stamp.seconds()};
@@ -231,7 +231,7 @@ std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const R
     return std::make_unique<PcdDirectorySource>(input, o.poses);
   }
   if (!fs::exists(input, ec)) throw Error(input + ": no such file or directory");
-  throw Error(input + ": not a recording unveil reads (.mcap, a rosbag2 directory, a directory of PCD files or of "
+  throw Error(input + ": not a recording unveil reads (.mcap, a rosbag2 directory, a ROS 1 .bag, a directory of PCD files or of "
                       "`unveil vine --out`)");
 }
 
