@@ -6,7 +6,7 @@
 # per-frame read_ms (reading + decoding + converting the K-th points) and ms (the pipeline), the
 # share of reading in their sum, and the memory floor: a plain read of every 5th point's bytes of
 # each message from the map (build/tests/replay_read floor). Needs ~5 GB in $TMPDIR and ~10 GB RAM.
-#   tests/bench/replay_read.sh [N]      (BUILD_DIR, default build)
+#   tests/bench/replay_read.sh [N]      (BUILD_DIR, default build; COMPRESSIONS, default "none zstd lz4")
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${BUILD_DIR:-$root/build}
@@ -14,7 +14,7 @@ n=${1:-300}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 "$build/bin/unveil" render --look-at 0.028,-0.379,1.195 --target 0.005,0,1.184 --time 3 "$work/full.pcd" >/dev/null
-for c in none zstd lz4; do
+for c in ${COMPRESSIONS:-none zstd lz4}; do
   "$build/tests/replay_read" write "$work/full.pcd" "$work/$c.mcap" "$n" "$([[ $c == none ]] && echo "" || echo $c)" >/dev/null
   "$build/bin/unveil" replay "$work/$c.mcap" --roi 0,0,0.4 > "$work/$c.jsonl"
   fl=$("$build/tests/replay_read" floor "$work/$c.mcap" 5)
