@@ -2,6 +2,7 @@
 // outside chunks), on files cut short and on lying sizes, and on the fixture written by the
 // official MCAP writer (data/recordings/vine.mcap) against the PCD route of the same frames.
 #include <catch2/catch.hpp>
+#include <sys/resource.h>
 #include <random>
 
 #include "mcap_writer.hpp"
@@ -127,6 +128,43 @@ TEST_CASE("MCAP: lying sizes, unknown compression and random bytes give one-line
     } catch (const Error&) {
     }
   }
+}
+
+TEST_CASE("MCAP: a chunk that claims 1.5 GiB costs what it holds, not what it claims", "[io][mcap]") {
+  // The decompressed records grow with the stream's output; sized from the stored size first, a
+  // 1 KB file would make the reader fill 1.5 GiB (a fuzzing finding). The peak resident size of
+  // this test's process tells.
+  const auto peak_kb = [] {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return static_cast<long>(u.ru_maxrss);
+  };
+  std::mt19937 rng(6);
+  const auto msgs = some_messages(rng, 4);
+  const long before = peak_kb();
+  for (const char* comp : {"zstd", "lz4"})
+    for (bool summary : {false, true}) {
+      INFO(comp << " summary " << summary);
+      std::string bytes = test::write_mcap(kChannels, msgs, {comp, true, summary, 2});
+      const std::size_t chunk = bytes.find(std::string("\x06", 1), 8 + 9 + 24);
+      REQUIRE(chunk != std::string::npos);
+      const std::uint64_t lie = 1536ull << 20;
+      bytes.replace(chunk + 9 + 16, 8, reinterpret_cast<const char*>(&lie), 8);
+      std::size_t read = 0;  // messages read whole: not those of the lying chunk
+      try {
+        const McapReader r(write_temp(bytes));
+        for (const auto& m : r.messages()) {
+          try {
+            r.message_view(m);
+            ++read;
+          } catch (const Error&) {
+          }
+        }
+      } catch (const Error&) {
+      }
+      CHECK(read < msgs.size());
+    }
+  CHECK(peak_kb() - before < 256 * 1024);
 }
 
 TEST_CASE("MCAP fixture of the official writer: topics, tf, clouds equal to the PCD route", "[io][mcap]") {

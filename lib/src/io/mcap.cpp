@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cstring>
 #include <map>
+#include <memory>
 
 #include "unveil/core/error.hpp"
 
@@ -311,37 +312,73 @@ void McapReader::scan() {
   }
 }
 
+namespace {
+
+/// Streams a chunk's records out of a decompressor into `out`, which grows with what comes out (up
+/// to `stored`, the chunk's uncompressed size) instead of being sized from the stored size first:
+/// a chunk that claims 2 GiB and holds 1 KiB costs 1 KiB. `step(dst, room, &written, &read)`
+/// writes up to `room` bytes, says how many input bytes it took, and returns whether the stream
+/// has ended. Throws Error when the output is not `stored` bytes long.
+template <typename Step>
+void inflate(std::string& out, std::uint64_t stored, const char* what, Step&& step) {
+  constexpr std::size_t kFirst = 1 << 20;
+  const auto target = static_cast<std::size_t>(stored);
+  std::size_t produced = 0;
+  out.resize(std::min(target, kFirst));  // keeps the capacity of earlier chunks
+  for (;;) {
+    if (produced == out.size() && out.size() < target) out.resize(std::min(target, 2 * out.size()));
+    std::size_t written = 0, read = 0;
+    const bool ended = step(out.data() + produced, out.size() - produced, &written, &read);
+    produced += written;
+    if (ended) break;
+    if (written == 0 && produced == target && read == 0)  // full, and the stream still going
+      throw Error(std::string(what) + " chunk: decompresses to more than the stored uncompressed size");
+    if (written == 0 && read == 0) throw Error(std::string(what) + " chunk: the stream is cut short");
+  }
+  if (produced != target) throw Error(std::string(what) + " chunk: decompressed to a size other than the stored one");
+  out.resize(produced);
+}
+
+}  // namespace
+
 std::string_view McapReader::chunk_records(const Chunk& c, std::string& out) const {
   const char* src = reinterpret_cast<const char*>(data_ + c.records_offset);
   const std::size_t n = static_cast<std::size_t>(c.records_length);
   if (c.compression.empty()) return std::string_view(src, n);  // as they are in the file: no copy
   if (c.uncompressed_size > kMaxChunk)
     throw Error("chunk claims " + std::to_string(c.uncompressed_size) + " uncompressed bytes (more than 2 GiB)");
-  out.resize(static_cast<std::size_t>(c.uncompressed_size));  // keeps the buffer of the last chunk
   if (c.compression == "zstd") {
     const unsigned long long content = ZSTD_getFrameContentSize(src, n);
-    if (content != ZSTD_CONTENTSIZE_UNKNOWN && content != c.uncompressed_size)
+    if (content != ZSTD_CONTENTSIZE_UNKNOWN && content != ZSTD_CONTENTSIZE_ERROR && content != c.uncompressed_size)
       throw Error("zstd chunk: the stored uncompressed size does not match the frame's");
-    const std::size_t got = ZSTD_decompress(out.data(), out.size(), src, n);
-    if (ZSTD_isError(got)) throw Error(std::string("zstd chunk: ") + ZSTD_getErrorName(got));
-    if (got != out.size()) throw Error("zstd chunk: decompressed to a size other than the stored one");
+    std::unique_ptr<ZSTD_DCtx, std::size_t (*)(ZSTD_DCtx*)> ctx(ZSTD_createDCtx(), ZSTD_freeDCtx);
+    if (!ctx) throw Error("zstd: cannot create a context");
+    ZSTD_inBuffer in{src, n, 0};
+    inflate(out, c.uncompressed_size, "zstd", [&](char* dst, std::size_t room, std::size_t* written, std::size_t* read) {
+      ZSTD_outBuffer ob{dst, room, 0};
+      const std::size_t before = in.pos;
+      const std::size_t ret = ZSTD_decompressStream(ctx.get(), &ob, &in);
+      if (ZSTD_isError(ret)) throw Error(std::string("zstd chunk: ") + ZSTD_getErrorName(ret));
+      *written = ob.pos;
+      *read = in.pos - before;
+      return ret == 0 && in.pos == in.size;  // the last frame decoded and flushed
+    });
     return out;
   }
   if (c.compression == "lz4") {
-    LZ4F_dctx* ctx = nullptr;
-    if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION))) throw Error("lz4: cannot create a context");
-    std::size_t in_pos = 0, out_pos = 0, ret = 1;
-    while (ret != 0 && in_pos < n) {
-      std::size_t in_len = n - in_pos, out_len = out.size() - out_pos;
-      ret = LZ4F_decompress(ctx, out.data() + out_pos, &out_len, src + in_pos, &in_len, nullptr);
-      if (LZ4F_isError(ret)) break;
+    LZ4F_dctx* raw = nullptr;
+    if (LZ4F_isError(LZ4F_createDecompressionContext(&raw, LZ4F_VERSION))) throw Error("lz4: cannot create a context");
+    std::unique_ptr<LZ4F_dctx, LZ4F_errorCode_t (*)(LZ4F_dctx*)> ctx(raw, LZ4F_freeDecompressionContext);
+    std::size_t in_pos = 0;
+    inflate(out, c.uncompressed_size, "lz4", [&](char* dst, std::size_t room, std::size_t* written, std::size_t* read) {
+      std::size_t in_len = n - in_pos, out_len = room;
+      const std::size_t ret = LZ4F_decompress(ctx.get(), dst, &out_len, src + in_pos, &in_len, nullptr);
+      if (LZ4F_isError(ret)) throw Error(std::string("lz4 chunk: ") + LZ4F_getErrorName(ret));
       in_pos += in_len;
-      out_pos += out_len;
-      if (in_len == 0 && out_len == 0) break;  // no progress: the output is full
-    }
-    LZ4F_freeDecompressionContext(ctx);
-    if (LZ4F_isError(ret)) throw Error(std::string("lz4 chunk: ") + LZ4F_getErrorName(ret));
-    if (ret != 0 || out_pos != out.size()) throw Error("lz4 chunk: decompressed to a size other than the stored one");
+      *written = out_len;
+      *read = in_len;
+      return ret == 0 || (in_pos == n && out_len == 0);  // the frame ended, or the input ran out
+    });
     return out;
   }
   throw Error("chunk compression '" + quote_for_message(c.compression) + "' is not supported (zstd, lz4 or none)");
