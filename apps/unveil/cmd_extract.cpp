@@ -36,7 +36,6 @@ int run(const Options& o) {
     try {
       std::string_view points;
       const PointCloud2 msg = decode_pointcloud2(bag.data_view(messages[i]), bag.encoding(), &points);
-      (void)pointcloud2_to_cloud(msg, points, 1);  // refuses what replay could not read (no x y z, ...)
       char name[64];
       std::snprintf(name, sizeof name, "%lld.%09u.pcd", static_cast<long long>(msg.stamp.sec), msg.stamp.nsec);
       write_pointcloud2_pcd((fs::path(o.out_dir) / name).string(), msg, points, PcdFormat::binary_compressed);

@@ -222,8 +222,15 @@ const PointField* find_field(const PointCloud2& m, std::initializer_list<const c
   return nullptr;
 }
 
+/// The fields unveil reads from a PointCloud2 (rgb and label may be absent).
+struct Layout {
+  const PointField* xyz[3] = {nullptr, nullptr, nullptr};
+  const PointField* rgb = nullptr;
+  const PointField* label = nullptr;
+};
+
 /// Checks the layout of `m` (sizes, offsets, types); throws Error naming what is wrong.
-void check_layout(const PointCloud2& m, std::size_t data_size, const PointField* xyz[3], const PointField* rgb,
+void check_layout(const PointCloud2& m, std::size_t data_size, const PointField* const xyz[3], const PointField* rgb,
                   const PointField* label) {
   if (m.is_bigendian)
     throw Error("PointCloud2: big-endian point data (is_bigendian = true) is not supported; convert it to little endian");
@@ -248,6 +255,20 @@ void check_layout(const PointCloud2& m, std::size_t data_size, const PointField*
                 " but the data holds " + std::to_string(data_size) + " bytes");
 }
 
+/// The fields of `m` with `data_size` bytes of points, checked (check_layout); throws Error on a
+/// cloud without x, y and z or with a layout that does not fit.
+Layout checked_layout(const PointCloud2& m, std::size_t data_size) {
+  Layout l;
+  l.xyz[0] = find_field(m, {"x"});
+  l.xyz[1] = find_field(m, {"y"});
+  l.xyz[2] = find_field(m, {"z"});
+  if (!l.xyz[0] || !l.xyz[1] || !l.xyz[2]) throw Error("PointCloud2: no x, y and z fields");
+  l.rgb = find_field(m, {"rgb", "rgba"});
+  l.label = find_field(m, {"label"});
+  check_layout(m, data_size, l.xyz, l.rgb, l.label);
+  return l;
+}
+
 }  // namespace
 
 PcdCloud pointcloud2_to_cloud(const PointCloud2& m) { return pointcloud2_to_cloud(m, m.data, 1); }
@@ -260,11 +281,10 @@ PcdCloud pointcloud2_to_cloud(const PointCloud2& m, std::string_view data, int e
 
 void pointcloud2_to_cloud(const PointCloud2& m, std::string_view data, int every, PcdCloud& out) {
   if (every < 1) throw Error("--every = " + std::to_string(every) + ": must be an integer >= 1");
-  const PointField* xyz[3] = {find_field(m, {"x"}), find_field(m, {"y"}), find_field(m, {"z"})};
-  if (!xyz[0] || !xyz[1] || !xyz[2]) throw Error("PointCloud2: no x, y and z fields");
-  const PointField* rgb = find_field(m, {"rgb", "rgba"});
-  const PointField* label = find_field(m, {"label"});
-  check_layout(m, data.size(), xyz, rgb, label);
+  const Layout layout = checked_layout(m, data.size());
+  const PointField* const* xyz = layout.xyz;
+  const PointField* rgb = layout.rgb;
+  const PointField* label = layout.label;
   out.has_rgb = rgb != nullptr;
   out.has_label = label != nullptr;
   Cloud& c = out.cloud;
@@ -313,14 +333,8 @@ void pointcloud2_to_cloud(const PointCloud2& m, std::string_view data, int every
 }
 
 void write_pointcloud2_pcd(const std::string& path, const PointCloud2& m, std::string_view data, PcdFormat format) {
-  if (m.is_bigendian)
-    throw Error("PointCloud2: big-endian point data (is_bigendian = true) is not supported; convert it to little endian");
+  (void)checked_layout(m, data.size());  // refuses what pointcloud2_to_cloud refuses, with its messages
   const std::uint64_t row = static_cast<std::uint64_t>(m.width) * m.point_step;
-  if (m.row_step < row)
-    throw Error("PointCloud2: row_step " + std::to_string(m.row_step) + " is less than width * point_step = " + std::to_string(row));
-  if (static_cast<std::uint64_t>(m.row_step) * m.height != data.size())
-    throw Error("PointCloud2: row_step * height = " + std::to_string(static_cast<std::uint64_t>(m.row_step) * m.height) +
-                " but the data holds " + std::to_string(data.size()) + " bytes");
   std::vector<PcdField> fields;
   for (const PointField& f : m.fields) fields.push_back({f.name, f.offset, f.datatype, f.count});
   std::string packed;

@@ -93,7 +93,8 @@ void pointcloud2_to_cloud(const PointCloud2& msg, std::string_view data, int eve
 /// Writes a PointCloud2 as a PCD with all its fields as they are (names, types, counts; the bytes
 /// between fields and at the ends of rows dropped), organized clouds as width x height, through a
 /// temporary file and a rename. `data` is the point data (msg.data, or the view of
-/// decode_pointcloud2). Throws Error on big-endian data or a layout that does not fit the data.
+/// decode_pointcloud2). Throws Error on what pointcloud2_to_cloud() refuses (no x y z, big-endian
+/// data, a layout that does not fit the data), with its messages.
 void write_pointcloud2_pcd(const std::string& path, const PointCloud2& msg, std::string_view data, PcdFormat format);
 
 /// The PointCloud2 of a cloud: x y z FLOAT32, rgb FLOAT32 packed, label UINT32 when asked.
