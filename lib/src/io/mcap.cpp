@@ -13,6 +13,7 @@
 #include <map>
 #include <memory>
 
+#include "file_map_internal.hpp"
 #include "unveil/core/error.hpp"
 
 namespace unveil {
@@ -83,28 +84,14 @@ thread_local ChunkCache t_cache;
 }  // namespace
 
 McapReader::McapReader(const std::string& path) : path_(path), id_(g_next_id.fetch_add(1)) {
-  const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) throw Error(path + ": cannot open: " + std::strerror(errno));
-  struct stat st {};
-  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    ::close(fd);
-    throw Error(path + ": not a regular file");
-  }
-  size_ = static_cast<std::size_t>(st.st_size);
-  if (size_ >= 8) {
-    void* m = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
-    if (m == MAP_FAILED) {
-      ::close(fd);
-      throw Error(path + ": cannot map: " + std::strerror(errno));
-    }
-    data_ = static_cast<const unsigned char*>(m);
-  }
-  ::close(fd);
+  const io_detail::FileMap map = io_detail::map_file(path);
+  data_ = map.data;
+  size_ = map.size;
   mapped_ = data_ != nullptr;
   try {
     index();
   } catch (...) {
-    if (mapped_) ::munmap(const_cast<unsigned char*>(data_), size_);
+    io_detail::unmap_file(map);
     throw;
   }
 }
@@ -124,7 +111,7 @@ void McapReader::index() {
 }
 
 McapReader::~McapReader() {
-  if (mapped_) ::munmap(const_cast<unsigned char*>(data_), size_);
+  if (mapped_) io_detail::unmap_file({data_, size_});
 }
 
 const McapChannel* McapReader::channel(std::uint16_t id) const {

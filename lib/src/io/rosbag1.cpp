@@ -20,6 +20,7 @@
 #include <mutex>
 #include <set>
 
+#include "file_map_internal.hpp"
 #include "unveil/core/error.hpp"
 
 namespace unveil {
@@ -215,7 +216,7 @@ struct Ros1Bag::Impl {
   ~Impl() {
     instances.clear();
     bag.reset();
-    if (mapped) ::munmap(const_cast<unsigned char*>(data), static_cast<std::size_t>(size));
+    if (mapped) io_detail::unmap_file({data, static_cast<std::size_t>(size)});
   }
 
   std::size_t connection_index(std::uint32_t conn) const {
@@ -424,24 +425,10 @@ void Ros1Bag::Impl::finish() {
 Ros1Bag::Ros1Bag(const std::string& path) : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.path = path;
-  const int fd = ::open(path.c_str(), O_RDONLY);
-  if (fd < 0) throw Error(path + ": cannot open: " + std::strerror(errno));
-  struct stat st {};
-  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    ::close(fd);
-    throw Error(path + ": not a regular file");
-  }
-  m.size = static_cast<std::uint64_t>(st.st_size);
-  if (m.size > 0) {
-    void* p = ::mmap(nullptr, static_cast<std::size_t>(m.size), PROT_READ, MAP_PRIVATE, fd, 0);
-    if (p == MAP_FAILED) {
-      ::close(fd);
-      throw Error(path + ": cannot map: " + std::strerror(errno));
-    }
-    m.data = static_cast<const unsigned char*>(p);
-    m.mapped = true;
-  }
-  ::close(fd);
+  const io_detail::FileMap map = io_detail::map_file(path);
+  m.data = map.data;
+  m.size = map.size;
+  m.mapped = map.data != nullptr;
   m.scan();
   m.finish();
   // Only a bag whose index the scan checked entry by entry goes to rosbag_storage, which trusts it.
