@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -98,6 +100,25 @@ unveil::Points random_points(std::mt19937& rng, std::size_t n, const Eigen::Vect
     pts.emplace_back(lo.x() + (hi.x() - lo.x()) * u(rng), lo.y() + (hi.y() - lo.y()) * u(rng),
                      lo.z() + (hi.z() - lo.z()) * u(rng));
   return pts;
+}
+
+namespace {
+double rel_diff(const nlohmann::json& a, const nlohmann::json& b) {
+  double d = 0.0, s = 0.0;
+  for (std::size_t i = 0; i < 6; ++i) {
+    const double x = a.at(i).get<double>(), y = b.at(i).get<double>();
+    d = std::max(d, std::abs(x - y));
+    s = std::max(s, std::max(std::abs(x), std::abs(y)));
+  }
+  return s == 0.0 ? 0.0 : d / s;
+}
+}  // namespace
+
+void check_replay_frame(const nlohmann::json& got, const nlohmann::json& want) {
+  CHECK(got.at("n") == want.at("n"));
+  CHECK(got.at("m") == want.at("m"));
+  CHECK(got.at("pairs") == want.at("pairs"));
+  for (const char* key : {"v_c1", "v_c2", "u_c"}) CHECK(rel_diff(got.at(key), want.at(key)) <= 1e-9);
 }
 
 }  // namespace test

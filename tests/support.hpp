@@ -31,6 +31,10 @@ std::vector<nlohmann::json> json_lines(const std::string& text);
 /// The JSON lines of `text` again, one per line, without the key `key` (a timing, for comparisons).
 std::string json_lines_without(const std::string& text, const std::string& key);
 
+/// Checks one JSON line of `unveil replay` against another (or against `unveil velocity`'s output):
+/// the same n, m and pairs, and v_c1, v_c2, u_c within 1e-9 relative (of the larger component).
+void check_replay_frame(const nlohmann::json& got, const nlohmann::json& want);
+
 /// Runs `job` (shell text in which {} stands for the shard number) for shards 1..4 under GNU
 /// parallel, two at a time, stopping at the first failure: the shell's exit code. Fails the test
 /// naming the package when `parallel` is not installed (unveil.sh installs it).

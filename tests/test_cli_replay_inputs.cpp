@@ -25,16 +25,6 @@ std::string xyz_text(const Eigen::Vector3d& p) {
   return buf;
 }
 
-double rel_diff(const nlohmann::json& a, const nlohmann::json& b) {
-  double d = 0.0, s = 0.0;
-  for (std::size_t i = 0; i < 6; ++i) {
-    const double x = a.at(i).get<double>(), y = b.at(i).get<double>();
-    d = std::max(d, std::abs(x - y));
-    s = std::max(s, std::max(std::abs(x), std::abs(y)));
-  }
-  return s == 0.0 ? 0.0 : d / s;
-}
-
 // The shell pipeline on one PCD; `labeled`: the cloud carries its classification (no segment).
 nlohmann::json shell_pipeline(const std::string& pcd, const Eigen::Vector3d& p_r, int every, bool labeled) {
   const std::string seg = labeled ? "" : " | \"$UNVEIL\" segment 2>/dev/null";
@@ -44,13 +34,6 @@ nlohmann::json shell_pipeline(const std::string& pcd, const Eigen::Vector3d& p_r
   const auto lines = test::json_lines(r.out);
   REQUIRE(lines.size() == 1);
   return lines[0];
-}
-
-void check_frame(const nlohmann::json& got, const nlohmann::json& want) {
-  CHECK(got.at("n") == want.at("n"));
-  CHECK(got.at("m") == want.at("m"));
-  CHECK(got.at("pairs") == want.at("pairs"));
-  for (const char* key : {"v_c1", "v_c2", "u_c"}) CHECK(rel_diff(got.at(key), want.at(key)) <= 1e-9);
 }
 
 // The shipped vine frames as a bag_to_pcd-style directory <sec>.<nsec>.pcd, with or without labels.
@@ -94,7 +77,7 @@ TEST_CASE("replay DIR of PCDs: every frame equals the shell pipeline (labeled an
       CHECK(lines[k].at("index") == k);
       CHECK(lines[k].at("source") == fs::path(paths[k]).filename().string());
       CHECK(lines[k].at("stamp").get<double>() == Approx(1700000000.0 + 0.1 * static_cast<double>(k)).epsilon(1e-15));
-      check_frame(lines[k], shell_pipeline(paths[k], roi, 5, labeled));
+      test::check_replay_frame(lines[k], shell_pipeline(paths[k], roi, 5, labeled));
     }
     CHECK(lines.back().at("n").get<long>() > 0);
   }
@@ -118,7 +101,7 @@ TEST_CASE("replay DIR --poses --roi-world: by stamp and by order equal the pipel
     const auto lines = test::json_lines(r.out);
     REQUIRE(lines.size() == paths.size());
     for (std::size_t k = 0; k < paths.size(); ++k)
-      check_frame(lines[k], shell_pipeline(paths[k], poses[k].T.inverse() * roi_world, 3, true));
+      test::check_replay_frame(lines[k], shell_pipeline(paths[k], poses[k].T.inverse() * roi_world, 3, true));
   }
   // A stamp between two poses takes the interpolated pose; one past the end is reported and skipped.
   std::vector<StampedPose> sparse = {{100.0, camera_pose(0)}, {100.35, camera_pose(4)}};
@@ -130,7 +113,7 @@ TEST_CASE("replay DIR --poses --roi-world: by stamp and by order equal the pipel
   const auto lines = test::json_lines(r.out);
   REQUIRE(lines.size() == 4);
   const Eigen::Isometry3d T2 = interpolate_pose(sparse[0].T, sparse[1].T, 0.2 / 0.35);
-  check_frame(lines[2], shell_pipeline(paths[2], T2.inverse() * roi_world, 5, true));
+  test::check_replay_frame(lines[2], shell_pipeline(paths[2], T2.inverse() * roi_world, 5, true));
 }
 
 TEST_CASE("replay DIR: --shard outputs concatenate to the whole, --jobs keeps frame order", "[replay][inputs]") {
@@ -222,7 +205,7 @@ TEST_CASE("replay FILE.mcap: tf-chained ROI, every frame equals the shell pipeli
     write_pcd(pcd, undersample_for_test(pc.cloud), true, false);
     CHECK(lines[static_cast<std::size_t>(k)].at("source") == kMcapTopic);
     CHECK(lines[static_cast<std::size_t>(k)].at("stamp").get<double>() == Approx(1700000000.1 + 0.2 * k).epsilon(1e-15));
-    check_frame(lines[static_cast<std::size_t>(k)], shell_pipeline(pcd, fixture_camera(k).inverse() * roi_world, 1, false));
+    test::check_replay_frame(lines[static_cast<std::size_t>(k)], shell_pipeline(pcd, fixture_camera(k).inverse() * roi_world, 1, false));
     CHECK(lines[static_cast<std::size_t>(k)].at("n").get<long>() > 0);
   }
 }
@@ -245,7 +228,7 @@ TEST_CASE("extract then replay OUT_DIR --poses gives the lines of replay FILE.mc
   REQUIRE(la.size() == 3);
   REQUIRE(lb.size() == 3);
   for (std::size_t k = 0; k < 3; ++k) {
-    check_frame(lb[k], la[k]);
+    test::check_replay_frame(lb[k], la[k]);
     CHECK(lb[k].at("stamp").get<double>() == Approx(la[k].at("stamp").get<double>()).epsilon(1e-15));
   }
   // The organized labeled cloud keeps its rows.
@@ -305,7 +288,7 @@ TEST_CASE("replay and info on a rosbag2 directory read the .mcap its metadata.ya
   const auto la = test::json_lines(a.out), lb = test::json_lines(b.out);
   REQUIRE(la.size() == 3);
   REQUIRE(lb.size() == 3);
-  for (std::size_t k = 0; k < 3; ++k) check_frame(la[k], lb[k]);
+  for (std::size_t k = 0; k < 3; ++k) test::check_replay_frame(la[k], lb[k]);
   test::write_text(dir + "/metadata.yaml", "rosbag2_bagfile_information:\n  storage_identifier: sqlite3\n");
   const auto sq = test::run_unveil("info '" + dir + "'");
   CHECK(sq.exit_code == 1);

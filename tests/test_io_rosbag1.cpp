@@ -67,23 +67,6 @@ std::size_t field_at(const std::string& b, const std::string& name, std::size_t 
   return at + name.size() + 1;
 }
 
-double rel_diff(const nlohmann::json& a, const nlohmann::json& b) {
-  double d = 0.0, s = 0.0;
-  for (std::size_t i = 0; i < 6; ++i) {
-    const double x = a.at(i).get<double>(), y = b.at(i).get<double>();
-    d = std::max(d, std::abs(x - y));
-    s = std::max(s, std::max(std::abs(x), std::abs(y)));
-  }
-  return s == 0.0 ? 0.0 : d / s;
-}
-
-void check_frame(const nlohmann::json& got, const nlohmann::json& want) {
-  CHECK(got.at("n") == want.at("n"));
-  CHECK(got.at("m") == want.at("m"));
-  CHECK(got.at("pairs") == want.at("pairs"));
-  for (const char* key : {"v_c1", "v_c2", "u_c"}) CHECK(rel_diff(got.at(key), want.at(key)) <= 1e-9);
-}
-
 void check_same_cloud(const Cloud& a, const Cloud& b) {
   REQUIRE(a.size() == b.size());
   CHECK(a.width == b.width);
@@ -140,7 +123,7 @@ std::vector<nlohmann::json> same_replays(const std::string& a, const std::string
   REQUIRE(la.size() == 3);
   REQUIRE(lb.size() == 3);
   for (std::size_t k = 0; k < 3; ++k) {
-    check_frame(la[k], lb[k]);
+    test::check_replay_frame(la[k], lb[k]);
     CHECK(la[k].at("stamp").get<double>() == Approx(lb[k].at("stamp").get<double>()).epsilon(1e-15));
   }
   return la;
@@ -410,13 +393,13 @@ TEST_CASE("replay FILE.bag: every frame equals replay FILE.mcap and the shell pi
     const Eigen::Vector3d p = fixture_camera(static_cast<int>(k)).inverse() * roi_world;
     const auto r = test::run_shell("\"$UNVEIL\" undersample --every 1 '" + pcd + "' | \"$UNVEIL\" segment 2>/dev/null | \"$UNVEIL\" velocity --roi " + xyz_text(p));
     REQUIRE(r.exit_code == 0);
-    check_frame(la[k], test::json_lines(r.out).at(0));
+    test::check_replay_frame(la[k], test::json_lines(r.out).at(0));
   }
   // The labeled topic.
   const auto lab = test::run_unveil("replay '" + bag_path() + "' --topic /camera/labeled --roi 0,0,0.5");
   const auto labm = test::run_unveil("replay '" + mcap_path() + "' --topic /camera/labeled --roi 0,0,0.5");
   REQUIRE(lab.exit_code == 0);
-  check_frame(test::json_lines(lab.out).at(0), test::json_lines(labm.out).at(0));
+  test::check_replay_frame(test::json_lines(lab.out).at(0), test::json_lines(labm.out).at(0));
 }
 
 TEST_CASE("extract FILE.bag then replay OUT --poses gives the same lines; info counts", "[replay][rosbag1]") {
@@ -481,7 +464,7 @@ TEST_CASE("replay/info/extract FILE.bag: missing topic, cut-short and random fil
     CHECK(r.err.find(cut) != std::string::npos);
     CHECK(r.err.find('\n') == r.err.size() - 1);
     const auto lines = test::json_lines(r.out);
-    for (std::size_t k = 0; k < lines.size(); ++k) check_frame(lines[k], full[k]);
+    for (std::size_t k = 0; k < lines.size(); ++k) test::check_replay_frame(lines[k], full[k]);
     if (f > 0.9) CHECK(lines.size() == 3);
     const auto info = test::run_unveil("info '" + cut + "'");
     CHECK(info.exit_code == 1);
