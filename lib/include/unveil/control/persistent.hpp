@@ -78,7 +78,7 @@ struct PersistentParams {
   /// Use addition 5.
   bool search = true;
   double search_voxel = 0.005;     ///< voxel edge of the obstacle map [m]
-  int search_frames = 8;           ///< frames the obstacle map keeps
+  int search_frames = 60;          ///< frames the obstacle map keeps (the 4 s budget at 15 fps)
   double search_radius = 0.03;     ///< candidate views at r - search_radius from the ROI centre [m]
   double search_max_angle = 0.7;   ///< candidates up to this angle from the approach direction [rad]
   int search_rings = 5;            ///< rings of candidates (8 per ring, plus the axis)
