@@ -65,7 +65,7 @@ struct PersistentParams {
   double standoff_gain = 2.0;      ///< [1/s] of the outward push
   double upright_gain = 0.0;       ///< [1/s] of the roll that keeps the image upright (0: off)
   double limit_avoid_gain = 1.0;   ///< gain of the roll that keeps the joints from their limits (0: off)
-  double limit_avoid_dead_zone = 0.1;  ///< a joint-limit roll below this is not applied [rad/s]
+  double limit_avoid_dead_zone = 0.2;  ///< a joint-limit roll below this is not applied [rad/s]
   double clearance = 0.06;         ///< no obstacle point nearer than this [m]
   double clearance_zone = 0.12;    ///< obstacle points nearer than this push the camera away [m]
   double clearance_speed = 0.15;   ///< push at the clearance distance [m/s]
