@@ -73,7 +73,10 @@ struct PersistentParams {
   /// Use addition 4.
   bool patience = true;
   double budget_s = 4.0;           ///< unveiling time from the first detection before the hold [s]
-  double hold_gain = 2.5;          ///< [1/s] towards the best view during the hold
+  /// [1/s] towards the best view during the hold. Through the loop's low-pass of v_c2 (pole -2.5,
+  /// tau = 0.4 s) the hold is damped with zeta = 1 / (2 sqrt(tau hold_gain)): 0.88 at 0.8; 2.5
+  /// (zeta 0.5) leaves the camera swinging at 1-2 cm/s for seconds.
+  double hold_gain = 0.8;
   // 5. Search along the ROI sphere.
   /// Use addition 5.
   bool search = true;
