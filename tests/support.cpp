@@ -85,6 +85,15 @@ std::string json_lines_without(const std::string& text, const std::string& key) 
   return s;
 }
 
+std::string replay_lines_untimed(const std::string& text) {
+  std::string s;
+  for (auto j : json_lines(text)) {
+    for (const char* key : {"ms", "read_ms", "wait_ms"}) j.erase(key);
+    s += j.dump() + "\n";
+  }
+  return s;
+}
+
 int run_four_shards_under_parallel(const std::string& job) {
   if (run_shell("parallel --will-cite --version").exit_code != 0)
     FAIL("GNU parallel is not installed (Debian package 'parallel'; ./unveil.sh build installs it)");

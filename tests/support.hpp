@@ -30,6 +30,8 @@ std::string read_file(const std::string& path);
 std::vector<nlohmann::json> json_lines(const std::string& text);
 /// The JSON lines of `text` again, one per line, without the key `key` (a timing, for comparisons).
 std::string json_lines_without(const std::string& text, const std::string& key);
+/// The JSON lines of `unveil replay` without their timings (ms, read_ms, wait_ms).
+std::string replay_lines_untimed(const std::string& text);
 
 /// Checks one JSON line of `unveil replay` against another (or against `unveil velocity`'s output):
 /// the same n, m and pairs, and v_c1, v_c2, u_c within 1e-9 relative (of the larger component).

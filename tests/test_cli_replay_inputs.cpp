@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <sstream>
 
+#include "mcap_writer.hpp"
 #include "support.hpp"
+#include "unveil/io/ros_msgs.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/io/sequence.hpp"
 #include "unveil/perception/stages.hpp"
@@ -119,15 +121,7 @@ TEST_CASE("replay DIR --poses --roi-world: by stamp and by order equal the pipel
 TEST_CASE("replay DIR: --shard outputs concatenate to the whole, --jobs keeps frame order", "[replay][inputs]") {
   const std::string dir = test::temp_dir() + "/seq";
   write_sequence(dir, false, 5.0);
-  const auto strip = [](const std::string& out) {
-    std::string s;
-    for (auto j : test::json_lines(out)) {
-      j.erase("ms");
-      j.erase("read_ms");
-      s += j.dump() + "\n";
-    }
-    return s;
-  };
+  const auto strip = test::replay_lines_untimed;
   const std::string args = "replay '" + dir + "' --roi 0,0,0.5";
   const auto whole = test::run_unveil(args);
   REQUIRE(whole.exit_code == 0);
@@ -272,6 +266,46 @@ TEST_CASE("replay FILE.mcap: missing topic, broken tf chain and a cut-short file
   CHECK(r.err.find(cut) != std::string::npos);
   CHECK(r.err.find('\n') == r.err.size() - 1);
   CHECK(test::json_lines(r.out).size() >= 1);
+}
+
+TEST_CASE("replay FILE.mcap: points read in place, a frame ahead, give the lines of converted ones and the shell's",
+          "[replay][inputs][mcap]") {
+  // Uncompressed chunks leave each cloud in the mapped file, where the pipeline reads it (with
+  // --jobs 1 a thread reads the next frame meanwhile); zstd chunks are decompressed and converted.
+  const std::string dir = test::temp_dir();
+  std::vector<test::McapOut> msgs;
+  std::vector<std::string> pcds;
+  for (std::uint32_t k = 0; k < 5; ++k) {
+    const PcdCloud pc = read_pcd(test::source_path(std::string("data/vine/") + kVineFrames[k] + ".pcd"));
+    PointCloud2 m = cloud_to_pointcloud2(pc.cloud, true, false);
+    m.frame_id = "camera_color_optical_frame";
+    m.stamp = {1700000000, k * 66666666u};
+    msgs.push_back({1, static_cast<std::uint64_t>(m.stamp.nanoseconds()), encode_pointcloud2_cdr(m)});
+    pcds.push_back(dir + "/" + std::to_string(k) + ".pcd");
+    write_pcd(pcds.back(), pc.cloud, true, false);
+  }
+  const std::vector<test::McapChannelSpec> ch = {{1, "/camera/camera/depth/color/points", "sensor_msgs/msg/PointCloud2"}};
+  test::write_text(dir + "/none.mcap", test::write_mcap(ch, msgs, {"", true, true, 2}));
+  test::write_text(dir + "/zstd.mcap", test::write_mcap(ch, msgs, {"zstd", true, true, 2}));
+  const std::string roi = " --roi 0.01,-0.02,0.45";
+  const auto in_place = test::run_unveil("replay '" + dir + "/none.mcap'" + roi);
+  const auto in_place_jobs = test::run_unveil("replay '" + dir + "/none.mcap'" + roi + " --jobs 2");
+  const auto converted = test::run_unveil("replay '" + dir + "/zstd.mcap'" + roi);
+  INFO(in_place.err << converted.err);
+  REQUIRE(in_place.exit_code == 0);
+  REQUIRE(in_place_jobs.exit_code == 0);
+  REQUIRE(converted.exit_code == 0);
+  CHECK(test::replay_lines_untimed(in_place.out) == test::replay_lines_untimed(converted.out));
+  CHECK(test::replay_lines_untimed(in_place.out) == test::replay_lines_untimed(in_place_jobs.out));
+  const auto lines = test::json_lines(in_place.out);
+  REQUIRE(lines.size() == 5);
+  for (std::size_t k = 0; k < 5; ++k) {
+    INFO("frame " << k);
+    CHECK(lines[k].at("index") == k);
+    CHECK(lines[k].at("wait_ms").get<double>() >= 0.0);
+    test::check_replay_frame(lines[k], shell_pipeline(pcds[k], Eigen::Vector3d(0.01, -0.02, 0.45), 5, false));
+  }
+  CHECK(lines[1].at("n").get<long>() > 0);
 }
 
 TEST_CASE("replay and info on a rosbag2 directory read the .mcap its metadata.yaml names", "[replay][inputs][mcap]") {

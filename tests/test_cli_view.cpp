@@ -226,8 +226,7 @@ TEST_CASE("replay --views: one PNG per frame of a PCD directory and an MCAP, lin
     const auto r = test::run_unveil(args + " --jobs " + jobs + " --views '" + views + "'");
     INFO(r.err);
     REQUIRE(r.exit_code == 0);
-    CHECK(test::json_lines_without(test::json_lines_without(r.out, "ms"), "read_ms") ==
-          test::json_lines_without(test::json_lines_without(plain.out, "ms"), "read_ms"));
+    CHECK(test::replay_lines_untimed(r.out) == test::replay_lines_untimed(plain.out));
     CHECK(files_in(views) == std::set<std::string>{padded(0), padded(1), padded(2)});
   }
   for (int k = 0; k < 3; ++k) {
@@ -250,8 +249,7 @@ TEST_CASE("replay --views: one PNG per frame of a PCD directory and an MCAP, lin
   const auto mviews = test::run_unveil(margs + " --jobs 2 --views '" + dir + "/mcap'");
   REQUIRE(mplain.exit_code == 0);
   REQUIRE(mviews.exit_code == 0);
-  CHECK(test::json_lines_without(test::json_lines_without(mviews.out, "ms"), "read_ms") ==
-        test::json_lines_without(test::json_lines_without(mplain.out, "ms"), "read_ms"));
+  CHECK(test::replay_lines_untimed(mviews.out) == test::replay_lines_untimed(mplain.out));
   CHECK(files_in(dir + "/mcap") == std::set<std::string>{padded(0), padded(1), padded(2)});
 }
 

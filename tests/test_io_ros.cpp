@@ -33,8 +33,10 @@ Cloud random_cloud(std::mt19937& rng, std::uint32_t width, std::uint32_t height)
   return c;
 }
 
-// A layout of its own: fields in the given order with `pad` bytes after each, xyz as `xyz_type`.
-PointCloud2 layout(const Cloud& c, std::uint8_t xyz_type, std::uint8_t rgb_type, std::uint32_t pad, std::uint32_t row_pad) {
+// A layout of its own: fields in the given order with `pad` bytes after each, xyz as `xyz_type`;
+// without `with_label`, the label's bytes stay but the field is not declared.
+PointCloud2 layout(const Cloud& c, std::uint8_t xyz_type, std::uint8_t rgb_type, std::uint32_t pad, std::uint32_t row_pad,
+                   bool with_label = true) {
   PointCloud2 m;
   m.width = c.width;
   m.height = c.height;
@@ -70,6 +72,7 @@ PointCloud2 layout(const Cloud& c, std::uint8_t xyz_type, std::uint8_t rgb_type,
         }
       }
     }
+  if (!with_label) m.fields.erase(m.fields.begin());
   return m;
 }
 
@@ -154,6 +157,51 @@ TEST_CASE("PointCloud2: the K-th points read in place are the points undersample
   PointCloud2 m = layout(random_cloud(rng, 4, 2), 7, 7, 0, 0);
   CHECK_THROWS_WITH(pointcloud2_to_cloud(m, m.data, 0), Catch::Contains("--every"));
   CHECK_THROWS_WITH(pointcloud2_to_cloud(m, std::string_view(m.data).substr(1), 2), Catch::Contains("row_step * height"));
+}
+
+TEST_CASE("PointCloud2: classify_frame of the records in place equals it of the converted cloud", "[io][ros][segment]") {
+  std::mt19937 rng(13);
+  SegmentParams sp;
+  sp.ooi_range_m = 2.0;
+  for (const auto& [w, h] : {std::pair<std::uint32_t, std::uint32_t>{20001, 1}, {320, 240}}) {
+    Cloud c = random_cloud(rng, w, h);  // a NaN and a (0,0,0) among them
+    for (std::size_t i = 0; i < c.size(); i += 3) c[i].rgba = 0xc01010u + static_cast<std::uint32_t>(rng() % 32);  // red
+    for (std::uint8_t rgb : {std::uint8_t{7}, std::uint8_t{6}})
+      for (std::uint32_t pad : {0u, 3u}) {
+        INFO("w " << w << " h " << h << " rgb " << int(rgb) << " pad " << pad);
+        const PointCloud2 m = layout(c, 7, rgb, pad, 0, false);
+        const std::optional<PackedPoints> packed = packed_points(m, m.data);
+        REQUIRE(packed);
+        CHECK(packed->data == reinterpret_cast<const unsigned char*>(m.data.data()));  // in place
+        CHECK(packed->count == c.size());
+        const Cloud converted = pointcloud2_to_cloud(m).cloud;
+        for (int every : {1, 5, 7}) {
+          INFO("every " << every);
+          SegmentStats sa, sb;
+          const LabeledPoints a = classify_frame(*packed, every, sp, &sa);
+          const LabeledPoints b = classify_frame(converted, every, sp, &sb);
+          CHECK(a.ooi.size() > 100);
+          CHECK(a.obstacles.size() > 100);
+          CHECK(sa.dropped_beyond_range > 0);
+          CHECK(a.ooi == b.ooi);
+          CHECK(a.obstacles == b.obstacles);
+          CHECK(sa.dropped_beyond_range == sb.dropped_beyond_range);
+        }
+      }
+  }
+  // Layouts the pipeline does not read in place: converted instead.
+  const Cloud c = random_cloud(rng, 6, 4);
+  const PointCloud2 labeled = layout(c, 7, 7, 0, 0);
+  CHECK_FALSE(packed_points(labeled, labeled.data));  // a label field
+  const PointCloud2 f64 = layout(c, 8, 7, 0, 0, false);
+  CHECK_FALSE(packed_points(f64, f64.data));
+  const PointCloud2 padded_rows = layout(c, 7, 7, 0, 5, false);
+  CHECK_FALSE(packed_points(padded_rows, padded_rows.data));
+  const PointCloud2 plain = layout(c, 7, 7, 0, 0, false);
+  CHECK_THROWS_WITH(packed_points(plain, std::string_view(plain.data).substr(1)), Catch::Contains("row_step * height"));
+  PackedPoints bad = *packed_points(plain, plain.data);
+  bad.rgb = bad.stride - 2;
+  CHECK_THROWS_WITH(classify_frame(bad, 1), Catch::Contains("stride"));
 }
 
 TEST_CASE("PointCloud2 as PCD: every field kept, padding dropped, read back as the message", "[io][ros]") {

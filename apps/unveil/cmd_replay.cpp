@@ -303,7 +303,11 @@ const Registrar reg("replay",
                     [](CLI::App& sub) -> std::function<int()> {
                       auto o = std::make_shared<Options>();
                       sub.add_option("dir", o->dir, "the recording: unveil vine --out DIR, a directory of PCD files, FILE.mcap, a rosbag2 directory or FILE.bag (ROS 1)")->required();
-                      sub.add_option("--jobs", o->jobs, "frames processed in parallel (default 1)")->type_name("INT");
+                      sub.add_option("--jobs", o->jobs,
+                                     "frames processed in parallel (default 1; a PCD directory or a bag with 1: a second "
+                                     "thread reads the next frame meanwhile, and each line's wait_ms is how long the "
+                                     "pipeline waited for its frame, read_ms how long reading it took)")
+                          ->type_name("INT");
                       sub.add_option("--shard", o->shard,
                                      "I/K: process only the I-th (1..K) of K contiguous blocks of frames; the K outputs "
                                      "concatenate to the whole");

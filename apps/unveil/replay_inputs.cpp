@@ -4,8 +4,11 @@
 #include <omp.h>
 
 #include <chrono>
+#include <condition_variable>
 #include <filesystem>
 #include <iostream>
+#include <mutex>
+#include <thread>
 #include <tuple>
 
 #include "unveil/control/prune.hpp"
@@ -40,7 +43,7 @@ class PcdDirectorySource : public FrameSource {
   }
   std::size_t size() const override { return frames_.size(); }
   InputFrame frame(std::size_t i) const override { return {frames_[i].name, frames_[i].stamp}; }
-  void load(std::size_t i, LoadedFrame& out) const override { out = {read_pcd(frames_[i].path), frame(i), {}, 0}; }
+  void load(std::size_t i, LoadedFrame& out) const override { out = {read_pcd(frames_[i].path), frame(i), {}, 0, {}, std::nullopt}; }
   Eigen::Isometry3d pose(std::size_t i, const LoadedFrame&) const override {
     if (poses_name_.empty()) throw Error("--roi-world needs the camera poses: --poses FILE (TUM trajectory)");
     if (!by_stamp_) return poses_[i].T;
@@ -65,22 +68,33 @@ class PcdDirectorySource : public FrameSource {
 /// The PointCloud2 messages of one topic of a ROS recording (ROS 2 or ROS 1), the camera poses from its tf.
 class BagSource : public FrameSource {
  public:
-  BagSource(const std::string& input, const ReplayInputOptions& o, bool need_tf)
+  BagSource(const std::string& input, const ReplayInputOptions& o, bool need_tf, bool in_place)
       : bag_(input), topic_(bag_.cloud_topic(o.topic)), messages_(bag_.messages(topic_)), world_(o.world_frame),
-        every_(o.every) {
+        every_(o.every), in_place_(in_place) {
     if (!o.poses.empty()) throw Error("--poses: " + input + " is a bag; the camera poses come from its /tf and /tf_static");
     if (need_tf) tf_ = bag_.tf();
   }
   std::size_t size() const override { return messages_.size(); }
   InputFrame frame(std::size_t) const override { return {topic_, std::nullopt}; }
   void load(std::size_t i, LoadedFrame& out) const override {
-    // The points stay in the mapped file (or the decompressed chunk) and only every K-th is
-    // converted, into the buffer of the last frame: a full frame is read once, and only where
-    // undersample() would look.
+    // The points stay in the mapped file, where the pipeline reads them (in place), or only every
+    // K-th is converted, into the buffer of the last frame (a decompressed chunk is this thread's
+    // and the next message replaces it): a full frame is read once, and only where undersample()
+    // would look.
     std::string_view points;
-    const PointCloud2 msg = decode_pointcloud2(bag_.data_view(messages_[i]), bag_.encoding(), &points);
-    out.every_done = std::max(1, every_);
-    pointcloud2_to_cloud(msg, points, out.every_done, out.pc);
+    bool lasting = false;
+    const PointCloud2 msg = decode_pointcloud2(bag_.data_view(messages_[i], &lasting), bag_.encoding(), &points);
+    out.packed.reset();
+    if (in_place_ && lasting) out.packed = packed_points(msg, points);
+    if (out.packed) {
+      out.every_done = 1;
+      out.pc.cloud.clear();
+      out.pc.has_rgb = true;
+      out.pc.has_label = false;
+    } else {
+      out.every_done = std::max(1, every_);
+      pointcloud2_to_cloud(msg, points, out.every_done, out.pc);
+    }
     out.info = {topic_, msg.stamp.seconds()};
     out.frame_id = msg.frame_id;
     out.stamp_ns = msg.stamp.nanoseconds();
@@ -96,6 +110,7 @@ class BagSource : public FrameSource {
   std::vector<RosBag::Message> messages_;
   std::string world_;
   int every_ = 1;
+  bool in_place_ = false;
   TfBuffer tf_;
 };
 
@@ -147,19 +162,20 @@ FrameJob frame_job(const ReplayInputOptions& o, int threads) {
   return job;
 }
 
-/// The frame's JSON line: the stages of the shell pipeline on its cloud. Throws Error on a bad frame.
-std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob& job) {
-  const auto t0 = std::chrono::steady_clock::now();
-  static thread_local LoadedFrame lf;  // its cloud's memory is reused from frame to frame
-  src.load(i, lf);
+/// The frame's JSON line: the stages of the shell pipeline on its cloud, loaded in `read_ms`, after
+/// the pipeline waited `wait_ms` for it (read ahead; 0 when the pipeline's thread read it). Throws
+/// Error on a bad frame.
+std::string frame_line(const FrameSource& src, std::size_t i, const LoadedFrame& lf, const FrameJob& job,
+                       double read_ms, double wait_ms) {
   const PcdCloud& pc = lf.pc;
   const InputFrame& f = lf.info;
-  const auto t1 = std::chrono::steady_clock::now();
-  const Eigen::Vector3d p_r = job.roi_cam ? *job.roi_cam : Eigen::Vector3d(src.pose(i, lf).inverse() * *job.roi_world);
   const auto t2 = std::chrono::steady_clock::now();
+  const Eigen::Vector3d p_r = job.roi_cam ? *job.roi_cam : Eigen::Vector3d(src.pose(i, lf).inverse() * *job.roi_world);
   LabeledPoints pts;
   const int every = lf.every_done == job.every ? 1 : job.every;  // what the reader left to do
-  if (pc.has_label) {
+  if (lf.packed) {
+    pts = classify_frame(*lf.packed, every, job.segment);
+  } else if (pc.has_label) {
     pts = split_by_label(undersample(pc.cloud, every));
   } else {
     if (!pc.has_rgb) throw Error("the cloud has neither a label nor an rgb field (segmentation needs colour)");
@@ -169,7 +185,6 @@ std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob&
   const auto t3 = std::chrono::steady_clock::now();
   if (!job.views.empty())
     write_view(job.views, static_cast<long>(i), {&pc.cloud, every, &pts.ooi, &pts.obstacles, out, p_r, job.control});
-  const auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
   nlohmann::json j;
   j["index"] = i;
   j["stamp"] = f.stamp ? nlohmann::json(*f.stamp) : nlohmann::json(nullptr);
@@ -180,10 +195,101 @@ std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob&
   j["v_c1"] = vec_json(out.v_c1);
   j["v_c2"] = vec_json(out.v_c2);
   j["u_c"] = vec_json(out.u_c);
-  j["ms"] = ms(t2, t3);
-  j["read_ms"] = ms(t0, t1);
+  j["ms"] = std::chrono::duration<double, std::milli>(t3 - t2).count();
+  j["read_ms"] = read_ms;
+  j["wait_ms"] = wait_ms;
   return j.dump();
 }
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// Loads frame i on the calling thread and gives its line (the --jobs path).
+std::string process_frame(const FrameSource& src, std::size_t i, const FrameJob& job) {
+  static thread_local LoadedFrame lf;  // its cloud's memory is reused from frame to frame
+  const auto t0 = std::chrono::steady_clock::now();
+  src.load(i, lf);
+  return frame_line(src, i, lf, job, ms_since(t0), 0.0);
+}
+
+/// The frames [first, last) read one ahead on a thread of its own: frame k+1 is read and decoded
+/// while the pipeline works on frame k, so that reading costs the pipeline only what it takes
+/// beyond the pipeline's time. Two slots, taken in turn; a slot is refilled once released.
+class ReadAhead {
+ public:
+  struct Slot {
+    LoadedFrame frame;
+    std::string error;  ///< why load() failed, or empty
+    double read_ms = 0.0;
+    bool full = false;
+  };
+
+  ReadAhead(const FrameSource& src, std::size_t first, std::size_t last)
+      : src_(src), first_(first), last_(last), reader_([this] { run(); }) {}
+  ReadAhead(const ReadAhead&) = delete;
+  ReadAhead& operator=(const ReadAhead&) = delete;
+  ~ReadAhead() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    reader_.join();
+  }
+
+  /// Waits for frame `first + k` (k = 0, 1, ... in turn) and gives its slot; `wait_ms` is the time waited.
+  Slot& take(std::size_t k, double& wait_ms) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::unique_lock<std::mutex> lock(mutex_);
+    Slot& s = slots_[k % 2];
+    changed_.wait(lock, [&] { return s.full; });
+    wait_ms = ms_since(t0);
+    return s;
+  }
+  /// Gives the slot of frame `first + k` back to the reader.
+  void release(std::size_t k) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      slots_[k % 2].full = false;
+    }
+    changed_.notify_all();
+  }
+
+ private:
+  void run() {
+    for (std::size_t i = first_; i < last_; ++i) {
+      Slot& s = slots_[(i - first_) % 2];
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [&] { return stop_ || !s.full; });
+        if (stop_) return;
+      }
+      // The slot is the reader's until it is marked full: the pipeline does not touch it.
+      s.error.clear();
+      const auto t0 = std::chrono::steady_clock::now();
+      try {
+        src_.load(i, s.frame);
+      } catch (const std::exception& e) {
+        s.error = e.what();
+      }
+      s.read_ms = ms_since(t0);
+      {
+        const std::lock_guard<std::mutex> lock(mutex_);
+        s.full = true;
+      }
+      changed_.notify_all();
+    }
+  }
+
+  const FrameSource& src_;
+  const std::size_t first_, last_;
+  Slot slots_[2];
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  bool stop_ = false;
+  std::thread reader_;  // last: starts once the rest is built
+};
 
 /// The frames [first, last) of shard I/K ("" is the whole).
 std::pair<std::size_t, std::size_t> shard_range(const std::string& shard, std::size_t n) {
@@ -223,9 +329,9 @@ bool is_vine_recording(const std::string& input) {
   return fs::is_directory(input, ec) && fs::exists(fs::path(input) / "summary.json", ec);
 }
 
-std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const ReplayInputOptions& o) {
+std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const ReplayInputOptions& o, bool in_place) {
   std::error_code ec;
-  if (RosBag::is_bag(input)) return std::make_unique<BagSource>(input, o, !o.roi_world.empty());
+  if (RosBag::is_bag(input)) return std::make_unique<BagSource>(input, o, !o.roi_world.empty(), in_place);
   if (fs::is_directory(input, ec)) {
     if (!o.topic.empty()) throw Error("--topic: " + input + " is a directory of PCD files, not a bag");
     return std::make_unique<PcdDirectorySource>(input, o.poses);
@@ -243,28 +349,50 @@ int run_replay_input(const std::string& input, const ReplayInputOptions& o, cons
   if (threads < 0) throw Error("--threads = " + std::to_string(threads) + ": must be >= 0 (0: all)");
   FrameJob job = frame_job(o, jobs > 1 ? 1 : threads);
   job.views = views;
-  const std::unique_ptr<FrameSource> src = open_frame_source(input, o);
+  // --views draws each frame's cloud: the frames are then converted.
+  const std::unique_ptr<FrameSource> src = open_frame_source(input, o, views.empty());
   const auto [first, last] = shard_range(shard, src->size());
   const long n = static_cast<long>(last - first);
   int failed = 0;
-  // Frames in parallel, lines in frame order: each thread waits in the ordered block for its turn.
-#pragma omp parallel for ordered schedule(dynamic, 1) num_threads(jobs) reduction(+ : failed)
-  for (long k = 0; k < n; ++k) {
-    const std::size_t i = first + static_cast<std::size_t>(k);
-    std::string line, error;
-    try {
-      line = process_frame(*src, i, job);
-    } catch (const std::exception& e) {
-      error = e.what();
+  const auto emit = [&](std::size_t i, const std::string& line, const std::string& error) {
+    if (error.empty()) {
+      std::cout << line << '\n' << std::flush;
+    } else {
+      ++failed;
+      std::cerr << "unveil replay: " << src->frame(i).source << " (frame " << i << "): " << error << " (skipped)" << std::endl;
     }
-#pragma omp ordered
-    {
+  };
+  if (jobs == 1) {
+    ReadAhead ahead(*src, first, last);
+    for (long k = 0; k < n; ++k) {
+      const std::size_t i = first + static_cast<std::size_t>(k);
+      double wait_ms = 0.0;
+      ReadAhead::Slot& s = ahead.take(static_cast<std::size_t>(k), wait_ms);
+      std::string line, error = s.error;
       if (error.empty()) {
-        std::cout << line << '\n' << std::flush;
-      } else {
-        ++failed;
-        std::cerr << "unveil replay: " << src->frame(i).source << " (frame " << i << "): " << error << " (skipped)" << std::endl;
+        try {
+          line = frame_line(*src, i, s.frame, job, s.read_ms, wait_ms);
+        } catch (const std::exception& e) {
+          error = e.what();
+        }
       }
+      ahead.release(static_cast<std::size_t>(k));
+      emit(i, line, error);
+    }
+  } else {
+    // Frames in parallel, lines in frame order: each thread waits in the ordered block for its
+    // turn, and emit() (which counts the failures) runs in that block only.
+#pragma omp parallel for ordered schedule(dynamic, 1) num_threads(jobs)
+    for (long k = 0; k < n; ++k) {
+      const std::size_t i = first + static_cast<std::size_t>(k);
+      std::string line, error;
+      try {
+        line = process_frame(*src, i, job);
+      } catch (const std::exception& e) {
+        error = e.what();
+      }
+#pragma omp ordered
+      emit(i, line, error);
     }
   }
   const std::string trailing = src->trailing_error();

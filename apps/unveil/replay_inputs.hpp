@@ -46,6 +46,9 @@ struct LoadedFrame {
   /// K when `pc` already holds only the points 0, K, 2K, ... of the message's cloud (bags: the
   /// undersampling done as the message is decoded), else 1.
   int every_done = 1;
+  /// The points where the recording holds them, when the source reads them in place (then `pc`
+  /// holds no points, and the pipeline reads these): see open_frame_source().
+  std::optional<PackedPoints> packed;
 };
 
 /// A sequence of clouds that can be read in any order from several threads at once.
@@ -68,8 +71,11 @@ class FrameSource {
   virtual std::string trailing_error() const { return {}; }
 };
 
-/// The frame source for `input` (a PCD directory; io/ adds the bags).
-std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const ReplayInputOptions& o);
+/// The frame source for `input` (a PCD directory; io/ adds the bags). With `in_place`, a bag's
+/// clouds that lie in the mapped file in a layout the pipeline reads (packed_points) are not
+/// converted: their frames hold the view (LoadedFrame::packed).
+std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const ReplayInputOptions& o,
+                                               bool in_place = false);
 
 /// `unveil replay INPUT` for every input but a vine recording: one JSON line per frame on stdout;
 /// with `views` (a directory, prepared by prepare_views_dir) also one PNG per frame (write_view).

@@ -1,6 +1,6 @@
 // libFuzzer target: an MCAP file as `unveil replay/info/extract` read it. The reader indexes it
 // (summary or scan), every message is fetched (viewed in place), and each is decoded as a PointCloud2 (and its cloud
-// built) and as a TFMessage. Any outcome but a value or unveil::Error is a finding; so is a
+// built, and classified in place where replay would read it so) and as a TFMessage. Any outcome but a value or unveil::Error is a finding; so is a
 // non-Error exception, and a cloud whose size disagrees with its width and height.
 #include <cstdio>
 #include <cstdlib>
@@ -8,6 +8,7 @@
 #include "unveil/core/error.hpp"
 #include "unveil/io/mcap.hpp"
 #include "unveil/io/ros_msgs.hpp"
+#include "unveil/perception/stages.hpp"
 
 namespace {
 
@@ -28,6 +29,11 @@ void decode_all(std::string_view bytes) {
     const unveil::PointCloud2 m = unveil::decode_pointcloud2(bytes, unveil::RosEncoding::cdr, &points);
     const unveil::PcdCloud pc = unveil::pointcloud2_to_cloud(m, points, 3);
     if (pc.cloud.size() != (static_cast<std::size_t>(m.width) * m.height + 2) / 3) fail("every-3rd cloud size");
+    // Where the layout allows it, the pipeline reads the records in place: the same points.
+    if (const auto packed = unveil::packed_points(m, points)) {
+      const unveil::LabeledPoints a = unveil::classify_frame(*packed, 3), b = unveil::classify_frame(pc.cloud, 1);
+      if (a.ooi != b.ooi || a.obstacles != b.obstacles) fail("classify_frame in place differs from the converted cloud");
+    }
   } catch (const unveil::Error&) {
   }
   try {

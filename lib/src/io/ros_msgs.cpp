@@ -332,6 +332,20 @@ void pointcloud2_to_cloud(const PointCloud2& m, std::string_view data, int every
   }
 }
 
+std::optional<PackedPoints> packed_points(const PointCloud2& m, std::string_view data) {
+  const Layout l = checked_layout(m, data.size());
+  const auto f32 = [](const PointField* f) { return f->datatype == 7 && f->count == 1; };
+  if (!f32(l.xyz[0]) || !f32(l.xyz[1]) || !f32(l.xyz[2]) || !l.rgb || l.label) return std::nullopt;
+  if (!(l.rgb->datatype == 7 || l.rgb->datatype == 6)) return std::nullopt;
+  if (m.height > 1 && m.row_step != static_cast<std::uint64_t>(m.width) * m.point_step) return std::nullopt;
+  PackedPoints p;
+  p.data = reinterpret_cast<const unsigned char*>(data.data());
+  p.count = static_cast<std::size_t>(m.width) * m.height;
+  p.stride = m.point_step;
+  p.x = l.xyz[0]->offset, p.y = l.xyz[1]->offset, p.z = l.xyz[2]->offset, p.rgb = l.rgb->offset;
+  return p;
+}
+
 void write_pointcloud2_pcd(const std::string& path, const PointCloud2& m, std::string_view data, PcdFormat format) {
   (void)checked_layout(m, data.size());  // refuses what pointcloud2_to_cloud refuses, with its messages
   const std::uint64_t row = static_cast<std::uint64_t>(m.width) * m.point_step;

@@ -283,9 +283,11 @@ inline bool selects_rgb(const HsvDivTables& t, const HsvThresholds& th, int r, i
   return th.selects(h, s, v);
 }
 
-}  // namespace
-
-LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams& params, SegmentStats* stats) {
+/// The one pass of classify_frame() over `total` records of `frame` (FrameReader: prefetch(at) asks
+/// for record `at` early; read(at, x, y, z, r, g, b) gives it).
+template <class FrameReader>
+LabeledPoints classify_records(const FrameReader& frame, std::size_t total, int every, const SegmentParams& params,
+                               SegmentStats* stats) {
   constexpr std::size_t kPrefetch = 16;  ///< points ahead
   require_every(every);
   require_valid(params);
@@ -294,8 +296,7 @@ LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams&
   const bool limited = std::isfinite(params.ooi_range_m);
   const double range_sq = params.ooi_range_m * params.ooi_range_m;  // squared distance
   const std::size_t step = static_cast<std::size_t>(every);
-  const std::size_t count = (frame.points.size() + step - 1) / step;  // indices 0, K, 2K, ...
-  const Point* src = frame.points.data();
+  const std::size_t count = (total + step - 1) / step;  // indices 0, K, 2K, ...
   const int max_threads = std::max(1, omp_get_max_threads());
   const int threads = count < 8192 ? 1 : max_threads;
   // Chunks of the sampled indices, shared by the threads as they come (parallel_internal.hpp:
@@ -322,16 +323,18 @@ LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams&
       Part& pc = part[static_cast<std::size_t>(c)];
       for (std::size_t k = k0; k < k1; ++k) {
         const std::size_t at = k * step;
-        __builtin_prefetch(src + at + kPrefetch * step);  // a strided read: ask for the line early
-        const Point& p = src[at];
-        if (!is_valid(p)) continue;  // undersample drops it
-        const bool sel = selects_rgb(tables, th, p.r, p.g, p.b);
+        frame.prefetch(at + kPrefetch * step);  // a strided read: ask for the line early
+        float x, y, z;
+        int r, g, b;
+        frame.read(at, x, y, z, r, g, b);
+        if (!is_valid_xyz(x, y, z)) continue;  // undersample drops it
+        const bool sel = selects_rgb(tables, th, r, g, b);
         if (sel && limited) {
-          const double r_sq = double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z;
+          const double r_sq = double(x) * x + double(y) * y + double(z) * z;
           if (r_sq > range_sq) { ++pc.far; continue; }  // beyond the detection range: dropped
         }
-        if (sel) *(ooi - static_cast<std::ptrdiff_t>(pc.ooi++)) = Eigen::Vector3d(p.x, p.y, p.z);
-        else obs[pc.obs++] = Eigen::Vector3d(p.x, p.y, p.z);
+        if (sel) *(ooi - static_cast<std::ptrdiff_t>(pc.ooi++)) = Eigen::Vector3d(x, y, z);
+        else obs[pc.obs++] = Eigen::Vector3d(x, y, z);
       }
     }
   });
@@ -354,6 +357,45 @@ LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams&
   });
   if (stats) *stats = {out.ooi.size(), out.obstacles.size(), far};
   return out;
+}
+
+/// A cloud's points.
+struct CloudReader {
+  const Point* src;
+  void prefetch(std::size_t at) const { __builtin_prefetch(src + at); }
+  void read(std::size_t at, float& x, float& y, float& z, int& r, int& g, int& b) const {
+    const Point& p = src[at];
+    x = p.x, y = p.y, z = p.z;
+    r = p.r, g = p.g, b = p.b;
+  }
+};
+
+/// Records of a PointCloud2-like buffer.
+struct PackedReader {
+  const PackedPoints& f;
+  void prefetch(std::size_t at) const { __builtin_prefetch(f.data + at * f.stride); }
+  void read(std::size_t at, float& x, float& y, float& z, int& r, int& g, int& b) const {
+    const unsigned char* p = f.data + at * f.stride;
+    std::memcpy(&x, p + f.x, 4);
+    std::memcpy(&y, p + f.y, 4);
+    std::memcpy(&z, p + f.z, 4);
+    std::uint32_t c;
+    std::memcpy(&c, p + f.rgb, 4);
+    r = static_cast<int>((c >> 16) & 0xffu), g = static_cast<int>((c >> 8) & 0xffu), b = static_cast<int>(c & 0xffu);
+  }
+};
+
+}  // namespace
+
+LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams& params, SegmentStats* stats) {
+  return classify_records(CloudReader{frame.points.data()}, frame.points.size(), every, params, stats);
+}
+
+LabeledPoints classify_frame(const PackedPoints& frame, int every, const SegmentParams& params, SegmentStats* stats) {
+  if (frame.count > 0 && (frame.data == nullptr || frame.stride == 0 ||
+                          std::max({frame.x, frame.y, frame.z, frame.rgb}) + 4 > frame.stride))
+    throw Error("classify_frame: a packed record's fields do not fit in its stride");
+  return classify_records(PackedReader{frame}, frame.count, every, params, stats);
 }
 
 Pipeline& Pipeline::then_undersample(int every) {

@@ -81,7 +81,9 @@ class RosBag {
   /// The same without a copy where the recording allows it (an MCAP file: McapReader::message_view,
   /// valid until this thread reads another chunk of a compressed file); a ROS 1 bag's bytes are
   /// copied into this thread's buffer, valid until its next call.
-  std::string_view data_view(const Message& m) const;
+  /// With `lasting`, also whether the view stays valid while the bag lives (a message in the
+  /// mapped file, not in a decompressed chunk or a copy).
+  std::string_view data_view(const Message& m, bool* lasting = nullptr) const;
   /// /tf and /tf_static of the whole recording.
   TfBuffer tf() const;
   /// Where a file of the recording stops short or could not be read (one line each); empty if none.

@@ -60,6 +60,12 @@ class McapReader {
   /// uncompressed one), or into this thread's last decompressed chunk, valid until this thread's
   /// next message_view of another chunk of a compressed file, and while the reader lives.
   std::string_view message_view(const McapMessageRef& ref) const;
+  /// Whether `bytes` (a message_view) lies in the file's own bytes (the map, or the bytes it was
+  /// read from), and so stays valid while the reader lives.
+  bool holds(std::string_view bytes) const {
+    const auto* p = reinterpret_cast<const unsigned char*>(bytes.data());
+    return p >= data_ && p + bytes.size() <= data_ + size_;
+  }
   /// Non-empty when the file does not end properly or a chunk cannot be read: where and why.
   const std::string& truncation() const { return truncation_; }
   /// Whether the index came from the summary section (rather than a scan of the data section).

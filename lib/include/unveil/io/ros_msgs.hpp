@@ -4,6 +4,7 @@
 #pragma once
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -90,6 +91,11 @@ PcdCloud pointcloud2_to_cloud(const PointCloud2& msg, std::string_view data, int
 /// The same into `out`, whose memory is reused: a loop over the frames of a recording then writes
 /// to memory already mapped instead of fresh pages every frame (a page fault every 4 KiB).
 void pointcloud2_to_cloud(const PointCloud2& msg, std::string_view data, int every, PcdCloud& out);
+/// The message's points where they are, when the pipeline can read them so: float32 x, y and z, an
+/// `rgb`/`rgba` field (float32 or uint32), no `label` field, and the records back to back (one row,
+/// or rows without padding). Empty otherwise (pointcloud2_to_cloud() then converts them). Throws
+/// Error on what pointcloud2_to_cloud() refuses.
+std::optional<PackedPoints> packed_points(const PointCloud2& msg, std::string_view data);
 /// Writes a PointCloud2 as a PCD with all its fields as they are (names, types, counts; the bytes
 /// between fields and at the ends of rows dropped), organized clouds as width x height, through a
 /// temporary file and a rename. `data` is the point data (msg.data, or the view of

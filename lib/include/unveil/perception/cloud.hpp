@@ -20,9 +20,22 @@ using Cloud = pcl::PointCloud<Point>;
 constexpr std::uint32_t kOoiLabel = 1;
 
 /// Finite coordinates and not exactly (0,0,0) (librealsense's mark for invalid depth).
-inline bool is_valid(const Point& p) {
-  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && !(p.x == 0.0f && p.y == 0.0f && p.z == 0.0f);
+inline bool is_valid_xyz(float x, float y, float z) {
+  return std::isfinite(x) && std::isfinite(y) && std::isfinite(z) && !(x == 0.0f && y == 0.0f && z == 0.0f);
 }
+/// is_valid_xyz() of the point's coordinates.
+inline bool is_valid(const Point& p) { return is_valid_xyz(p.x, p.y, p.z); }
+
+/// Points held in a buffer the caller owns, record by record as a sensor_msgs/PointCloud2 holds
+/// them: `count` records of `stride` bytes, x, y and z little-endian float32 at byte offsets `x`,
+/// `y` and `z` of each record, and the colour as packed 0x00RRGGBB (little-endian, float32 or uint32
+/// bits) at `rgb`. A view: the buffer must outlive it.
+struct PackedPoints {
+  const unsigned char* data = nullptr;  ///< the first record
+  std::size_t count = 0;                ///< records
+  std::size_t stride = 16;              ///< bytes from one record to the next
+  std::size_t x = 0, y = 4, z = 8, rgb = 12;  ///< byte offsets of the fields in a record
+};
 
 /// The valid points of a labeled cloud, split into OOI (label 1) and obstacle points.
 struct LabeledPoints {

@@ -90,6 +90,12 @@ Cloud segment(Cloud in, const SegmentParams& params = {}, SegmentStats* stats = 
 LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams& params = {},
                              SegmentStats* stats = nullptr);
 
+/// classify_frame() of points read in place from the caller's buffer (a recorded PointCloud2
+/// message): the same points, in the same order, as classify_frame() of the cloud of those records,
+/// without building it.
+LabeledPoints classify_frame(const PackedPoints& frame, int every, const SegmentParams& params = {},
+                             SegmentStats* stats = nullptr);
+
 /// The OpenCV HSV (8-bit, H 0-180) of one packed PCL colour, through cvtColor: for tests and tools.
 void rgb_to_hsv(std::uint8_t r, std::uint8_t g, std::uint8_t b, int& h, int& s, int& v);
 
