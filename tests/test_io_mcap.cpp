@@ -68,6 +68,40 @@ TEST_CASE("MCAP: summary and scan, every compression, read back what was written
       }
 }
 
+TEST_CASE("MCAP: message_copy reads uncompressed messages into the caller's buffer, not compressed ones", "[io][mcap]") {
+  std::mt19937 rng(9);
+  auto msgs = some_messages(rng, 5);
+  msgs[2].data.assign(3u << 20, '\0');  // a large message, across huge-page boundaries of the buffer
+  for (std::size_t i = 0; i < msgs[2].data.size(); i += 4093) msgs[2].data[i] = static_cast<char>(1 + i % 200);
+  for (bool chunked : {true, false}) {
+    INFO("chunked " << chunked);
+    const std::string bytes = test::write_mcap(kChannels, msgs, {"", chunked, true, 2});
+    const McapReader file(write_temp(bytes));
+    const McapReader memory(bytes, "memory.mcap");
+    ReadBuffer buf;
+    for (std::size_t i = 0; i < msgs.size(); ++i) {
+      const auto v = file.message_copy(file.messages()[i], buf);
+      REQUIRE(v);
+      CHECK(*v == msgs[i].data);
+      CHECK(reinterpret_cast<const unsigned char*>(v->data()) == buf.reserve(0));  // in the buffer
+      CHECK(buf.capacity() >= msgs[2].data.size() * (i >= 2));  // grown once, then kept
+      const auto m = memory.message_copy(memory.messages()[i], buf);
+      REQUIRE(m);
+      CHECK(*m == msgs[i].data);
+      CHECK(m->data() == memory.message_view(memory.messages()[i]).data());  // the reader's own bytes
+    }
+  }
+  const McapReader zstd(write_temp(test::write_mcap(kChannels, msgs, {"zstd", true, true, 2})));
+  ReadBuffer buf;
+  CHECK_FALSE(zstd.message_copy(zstd.messages()[0], buf));
+  CHECK(buf.capacity() == 0);
+  // A moved buffer keeps its memory; the one moved from has none.
+  unsigned char* p = buf.reserve(5);
+  ReadBuffer moved(std::move(buf));
+  CHECK(moved.reserve(5) == p);
+  CHECK(buf.capacity() == 0);
+}
+
 TEST_CASE("MCAP: a file cut anywhere gives the complete messages before the cut and says where", "[io][mcap]") {
   std::mt19937 rng(4);
   const auto msgs = some_messages(rng, 6);

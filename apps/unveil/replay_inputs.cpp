@@ -43,7 +43,14 @@ class PcdDirectorySource : public FrameSource {
   }
   std::size_t size() const override { return frames_.size(); }
   InputFrame frame(std::size_t i) const override { return {frames_[i].name, frames_[i].stamp}; }
-  void load(std::size_t i, LoadedFrame& out) const override { out = {read_pcd(frames_[i].path), frame(i), {}, 0, {}, std::nullopt}; }
+  void load(std::size_t i, LoadedFrame& out) const override {
+    out.pc = read_pcd(frames_[i].path);
+    out.info = frame(i);
+    out.frame_id.clear();
+    out.stamp_ns = 0;
+    out.every_done = 1;
+    out.packed.reset();
+  }
   Eigen::Isometry3d pose(std::size_t i, const LoadedFrame&) const override {
     if (poses_name_.empty()) throw Error("--roi-world needs the camera poses: --poses FILE (TUM trajectory)");
     if (!by_stamp_) return poses_[i].T;
@@ -77,15 +84,16 @@ class BagSource : public FrameSource {
   std::size_t size() const override { return messages_.size(); }
   InputFrame frame(std::size_t) const override { return {topic_, std::nullopt}; }
   void load(std::size_t i, LoadedFrame& out) const override {
-    // The points stay in the mapped file, where the pipeline reads them (in place), or only every
-    // K-th is converted, into the buffer of the last frame (a decompressed chunk is this thread's
-    // and the next message replaces it): a full frame is read once, and only where undersample()
-    // would look.
+    // An uncompressed message is read into the frame's buffer, where the pipeline reads its
+    // points as they are. Otherwise (a decompressed chunk is this thread's, and the next message
+    // replaces it) the points are read where they lie and only every K-th is converted, into the
+    // cloud of the last frame: a full frame is read once, and only where undersample() would look.
     std::string_view points;
-    bool lasting = false;
-    const PointCloud2 msg = decode_pointcloud2(bag_.data_view(messages_[i], &lasting), bag_.encoding(), &points);
+    std::optional<std::string_view> kept;
+    if (in_place_) kept = bag_.data_copy(messages_[i], out.bytes);
+    const PointCloud2 msg = decode_pointcloud2(kept ? *kept : bag_.data_view(messages_[i]), bag_.encoding(), &points);
     out.packed.reset();
-    if (in_place_ && lasting) out.packed = packed_points(msg, points);
+    if (kept) out.packed = packed_points(msg, points);
     if (out.packed) {
       out.every_done = 1;
       out.pc.cloud.clear();
@@ -242,7 +250,7 @@ class ReadAhead {
   Slot& take(std::size_t k, double& wait_ms) {
     const auto t0 = std::chrono::steady_clock::now();
     std::unique_lock<std::mutex> lock(mutex_);
-    Slot& s = slots_[k % 2];
+    Slot& s = slots_[k % kSlots];
     changed_.wait(lock, [&] { return s.full; });
     wait_ms = ms_since(t0);
     return s;
@@ -251,7 +259,7 @@ class ReadAhead {
   void release(std::size_t k) {
     {
       const std::lock_guard<std::mutex> lock(mutex_);
-      slots_[k % 2].full = false;
+      slots_[k % kSlots].full = false;
     }
     changed_.notify_all();
   }
@@ -259,7 +267,7 @@ class ReadAhead {
  private:
   void run() {
     for (std::size_t i = first_; i < last_; ++i) {
-      Slot& s = slots_[(i - first_) % 2];
+      Slot& s = slots_[(i - first_) % kSlots];
       {
         std::unique_lock<std::mutex> lock(mutex_);
         changed_.wait(lock, [&] { return stop_ || !s.full; });
@@ -284,7 +292,8 @@ class ReadAhead {
 
   const FrameSource& src_;
   const std::size_t first_, last_;
-  Slot slots_[2];
+  static constexpr std::size_t kSlots = 2;
+  Slot slots_[kSlots];
   std::mutex mutex_;
   std::condition_variable changed_;
   bool stop_ = false;

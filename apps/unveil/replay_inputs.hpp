@@ -11,6 +11,7 @@
 
 #include "common.hpp"
 #include "unveil/io/pcd.hpp"
+#include "unveil/io/read_buffer.hpp"
 
 namespace unveil::app {
 
@@ -46,9 +47,11 @@ struct LoadedFrame {
   /// K when `pc` already holds only the points 0, K, 2K, ... of the message's cloud (bags: the
   /// undersampling done as the message is decoded), else 1.
   int every_done = 1;
-  /// The points where the recording holds them, when the source reads them in place (then `pc`
-  /// holds no points, and the pipeline reads these): see open_frame_source().
+  /// The message's points as read, when the pipeline reads them so (then `pc` holds no points):
+  /// see open_frame_source(). A view into `bytes`.
   std::optional<PackedPoints> packed;
+  /// The bytes of the message, kept from frame to frame.
+  ReadBuffer bytes;
 };
 
 /// A sequence of clouds that can be read in any order from several threads at once.
@@ -72,8 +75,8 @@ class FrameSource {
 };
 
 /// The frame source for `input` (a PCD directory; io/ adds the bags). With `in_place`, a bag's
-/// clouds that lie in the mapped file in a layout the pipeline reads (packed_points) are not
-/// converted: their frames hold the view (LoadedFrame::packed).
+/// clouds that lie uncompressed in the file, in a layout the pipeline reads (packed_points), are
+/// read into the frame's buffer and not converted (LoadedFrame::packed).
 std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const ReplayInputOptions& o,
                                                bool in_place = false);
 

@@ -2,7 +2,10 @@
 //   replay_read write FRAME.pcd OUT.mcap N [zstd|lz4]   N copies of one cloud as PointCloud2
 //       messages (the RealSense wrapper's layout: x y z rgb, 16 bytes a point), one a chunk;
 //   replay_read floor FILE.mcap K                       the memory floor of reading it: the median
-//       time [ms] of a plain read of every K-th point's 16 bytes of each message, from the map.
+//       time [ms] of a plain read of every K-th point's 16 bytes of each message, from the map;
+//   replay_read copy FILE.mcap                          the median time [ms] of McapReader::message_copy
+//       of each message into one reused buffer (what replay's reading thread does for an
+//       uncompressed message; a compressed one gives no copy, and -1 is printed).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -59,6 +62,21 @@ int floor(const char* path, int every) {
   return 0;
 }
 
+int copy(const char* path) {
+  const unveil::McapReader r(path);
+  unveil::ReadBuffer buf;
+  std::vector<double> ms;
+  for (const auto& ref : r.messages()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!r.message_copy(ref, buf)) return std::printf("-1\n"), 0;
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  if (ms.empty()) return std::fprintf(stderr, "%s: no messages\n", path), 1;
+  std::nth_element(ms.begin(), ms.begin() + static_cast<std::ptrdiff_t>(ms.size() / 2), ms.end());
+  std::printf("%.3f\n", ms[ms.size() / 2]);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -66,10 +84,12 @@ int main(int argc, char** argv) {
   try {
     if (verb == "write" && (argc == 5 || argc == 6)) return write(argv[2], argv[3], std::atoi(argv[4]), argc == 6 ? argv[5] : "");
     if (verb == "floor" && argc == 4) return floor(argv[2], std::atoi(argv[3]));
+    if (verb == "copy" && argc == 3) return copy(argv[2]);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "replay_read: %s\n", e.what());
     return 1;
   }
-  std::fprintf(stderr, "usage: replay_read write FRAME.pcd OUT.mcap N [zstd|lz4] | replay_read floor FILE.mcap K\n");
+  std::fprintf(stderr, "usage: replay_read write FRAME.pcd OUT.mcap N [zstd|lz4] | replay_read floor FILE.mcap K | "
+                       "replay_read copy FILE.mcap\n");
   return 2;
 }

@@ -21,20 +21,23 @@ trap 'rm -rf "$work"' EXIT
 for c in ${COMPRESSIONS:-none zstd lz4}; do
   "$build/tests/replay_read" write "$work/full.pcd" "$work/$c.mcap" "$n" "$([[ $c == none ]] && echo "" || echo $c)" >/dev/null
   t0=$(date +%s.%N)
-  "$build/bin/unveil" replay "$work/$c.mcap" --roi 0,0,0.4 > "$work/$c.jsonl"
+  "$build/bin/unveil" replay "$work/$c.mcap" --roi 0,0,0.4 --every "${EVERY:-5}" > "$work/$c.jsonl"
   t1=$(date +%s.%N)
   fl=$("$build/tests/replay_read" floor "$work/$c.mcap" 5)
-  python3 - "$work/$c.jsonl" "$c" "$fl" "$t0" "$t1" <<'PY'
+  cp=$("$build/tests/replay_read" copy "$work/$c.mcap")
+  python3 - "$work/$c.jsonl" "$c" "$fl" "$t0" "$t1" "$cp" <<'PY'
 import json, statistics, sys
 rows = [json.loads(l) for l in open(sys.argv[1])]
 read = [r["read_ms"] for r in rows]
 pipe = [r["ms"] for r in rows]
 wait = [r["wait_ms"] for r in rows]
 wall_ms = 1000 * (float(sys.argv[5]) - float(sys.argv[4]))
-print("%-5s %d frames in %.0f ms: read %.2f ms, pipeline %.2f ms, wait %.3f ms (medians); waiting for reading "
-      "%.1f %% of the wall time; reading %.1f %% of read + pipeline; floor (plain read of every 5th point) %s ms"
+print("%-5s %d frames in %.0f ms: read %.2f ms, pipeline %.2f ms, wait %.3f ms (medians); the pipeline waited "
+      "%.1f %% of its time; reading %.1f %% of read + pipeline; floors: every 5th point from the map %s ms, "
+      "the message copied %s"
       % (sys.argv[2], len(rows), wall_ms, statistics.median(read), statistics.median(pipe), statistics.median(wait),
-         100 * sum(wait) / wall_ms, 100 * sum(read) / (sum(read) + sum(pipe)), sys.argv[3]))
+         100 * sum(wait) / (sum(wait) + sum(pipe)), 100 * sum(read) / (sum(read) + sum(pipe)), sys.argv[3],
+         "(compressed: none)" if sys.argv[6] == "-1" else sys.argv[6] + " ms"))
 PY
   rm -f "$work/$c.mcap"
 done

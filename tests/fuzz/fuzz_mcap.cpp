@@ -47,9 +47,13 @@ void decode_all(std::string_view bytes) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {
     const unveil::McapReader r(std::string(reinterpret_cast<const char*>(data), size), "fuzz.mcap");
+    unveil::ReadBuffer buf;
     for (const auto& ref : r.messages()) {
       try {
-        decode_all(r.message_view(ref));
+        const std::string_view v = r.message_view(ref);
+        const auto copy = r.message_copy(ref, buf);  // replay's route for uncompressed messages
+        if (copy && *copy != v) fail("message_copy differs from message_view");
+        decode_all(v);
       } catch (const unveil::Error&) {
       }
     }

@@ -115,17 +115,18 @@ std::string RosBag::data(const Message& m) const {
   return files_[m.file]->message_data(files_[m.file]->messages()[m.index]);
 }
 
-std::string_view RosBag::data_view(const Message& m, bool* lasting) const {
-  if (lasting) *lasting = false;
+std::string_view RosBag::data_view(const Message& m) const {
   if (ros1_) {
     static thread_local std::string bytes;
     bytes = ros1_->message_data(m.index);
     return bytes;
   }
-  const McapReader& f = *files_[m.file];
-  const std::string_view v = f.message_view(f.messages()[m.index]);
-  if (lasting) *lasting = f.holds(v);
-  return v;
+  return files_[m.file]->message_view(files_[m.file]->messages()[m.index]);
+}
+
+std::optional<std::string_view> RosBag::data_copy(const Message& m, ReadBuffer& buf) const {
+  if (ros1_) return std::nullopt;
+  return files_[m.file]->message_copy(files_[m.file]->messages()[m.index], buf);
 }
 
 std::vector<BagTopic> RosBag::topics() const {

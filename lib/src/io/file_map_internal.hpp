@@ -18,11 +18,12 @@ namespace unveil::io_detail {
 struct FileMap {
   const unsigned char* data = nullptr;
   std::size_t size = 0;
+  int fd = -1;  ///< the open file, when map_file() was asked to keep it
 };
 
-/// Maps `path` read-only; throws Error naming the file when it cannot be opened, is not a regular
-/// file or cannot be mapped.
-inline FileMap map_file(const std::string& path) {
+/// Maps `path` read-only, and with `keep_open` keeps its descriptor for pread; throws Error naming
+/// the file when it cannot be opened, is not a regular file or cannot be mapped.
+inline FileMap map_file(const std::string& path, bool keep_open = false) {
   const int fd = ::open(path.c_str(), O_RDONLY);
   if (fd < 0) throw Error(path + ": cannot open: " + std::strerror(errno));
   struct stat st {};
@@ -41,13 +42,15 @@ inline FileMap map_file(const std::string& path) {
     }
     m.data = static_cast<const unsigned char*>(p);
   }
-  ::close(fd);
+  if (keep_open) m.fd = fd;
+  else ::close(fd);
   return m;
 }
 
-/// Unmaps what map_file() mapped.
+/// Unmaps what map_file() mapped, and closes the descriptor it kept.
 inline void unmap_file(const FileMap& m) {
   if (m.data) ::munmap(const_cast<unsigned char*>(m.data), m.size);
+  if (m.fd >= 0) ::close(m.fd);
 }
 
 }  // namespace unveil::io_detail

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cstring>
 #include <map>
 #include <memory>
@@ -84,9 +85,10 @@ thread_local ChunkCache t_cache;
 }  // namespace
 
 McapReader::McapReader(const std::string& path) : path_(path), id_(g_next_id.fetch_add(1)) {
-  const io_detail::FileMap map = io_detail::map_file(path);
+  const io_detail::FileMap map = io_detail::map_file(path, true);
   data_ = map.data;
   size_ = map.size;
+  fd_ = map.fd;
   mapped_ = data_ != nullptr;
   try {
     index();
@@ -110,9 +112,7 @@ void McapReader::index() {
                    [](const McapMessageRef& a, const McapMessageRef& b) { return a.log_time < b.log_time; });
 }
 
-McapReader::~McapReader() {
-  if (mapped_) io_detail::unmap_file({data_, size_});
-}
+McapReader::~McapReader() { io_detail::unmap_file({mapped_ ? data_ : nullptr, size_, fd_}); }
 
 const McapChannel* McapReader::channel(std::uint16_t id) const {
   for (const auto& c : channels_)
@@ -373,7 +373,7 @@ std::string_view McapReader::chunk_records(const Chunk& c, std::string& out) con
 
 std::string McapReader::message_data(const McapMessageRef& ref) const { return std::string(message_view(ref)); }
 
-std::string_view McapReader::message_view(const McapMessageRef& ref) const {
+std::string_view McapReader::locate(const McapMessageRef& ref, bool* in_file) const {
   std::string_view bytes(reinterpret_cast<const char*>(data_), size_);
   if (ref.chunk != static_cast<std::size_t>(-1)) {
     if (ref.chunk >= chunks_.size()) throw Error(path_ + ": a message names a chunk that does not exist");
@@ -396,9 +396,32 @@ std::string_view McapReader::message_view(const McapMessageRef& ref) const {
   Cursor c{base + ref.offset, base + size};
   const Record r = next_record(c);
   if (r.op != kMessage || r.body.left() < 22) throw Error(path_ + ": a message index points at no message");
-  const std::string_view out(reinterpret_cast<const char*>(r.body.p + 22), r.body.left() - 22);
-  if (mapped_ && base >= data_ && base < data_ + size_) prefault(out);
+  *in_file = base >= data_ && base < data_ + size_;
+  return {reinterpret_cast<const char*>(r.body.p + 22), r.body.left() - 22};
+}
+
+std::string_view McapReader::message_view(const McapMessageRef& ref) const {
+  bool in_file = false;
+  const std::string_view out = locate(ref, &in_file);
+  if (mapped_ && in_file) prefault(out);
   return out;
+}
+
+std::optional<std::string_view> McapReader::message_copy(const McapMessageRef& ref, ReadBuffer& buf) const {
+  bool in_file = false;
+  const std::string_view v = locate(ref, &in_file);
+  if (!in_file) return std::nullopt;
+  if (!mapped_ || fd_ < 0) return v;  // held in memory: already the process's own bytes
+  unsigned char* dst = buf.reserve(v.size());
+  const auto at = static_cast<std::size_t>(reinterpret_cast<const unsigned char*>(v.data()) - data_);
+  for (std::size_t done = 0; done < v.size();) {
+    const ssize_t got = ::pread(fd_, dst + done, v.size() - done, static_cast<off_t>(at + done));
+    if (got < 0 && errno == EINTR) continue;
+    if (got < 0) throw Error(path_ + ": cannot read a message at byte " + std::to_string(at + done) + ": " + std::strerror(errno));
+    if (got == 0) throw Error(path_ + ": the file ends at byte " + std::to_string(at + done) + ", inside a message it held when opened");
+    done += static_cast<std::size_t>(got);
+  }
+  return std::string_view(reinterpret_cast<const char*>(dst), v.size());
 }
 
 void McapReader::prefault(std::string_view bytes) const {

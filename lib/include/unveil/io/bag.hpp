@@ -81,9 +81,11 @@ class RosBag {
   /// The same without a copy where the recording allows it (an MCAP file: McapReader::message_view,
   /// valid until this thread reads another chunk of a compressed file); a ROS 1 bag's bytes are
   /// copied into this thread's buffer, valid until its next call.
-  /// With `lasting`, also whether the view stays valid while the bag lives (a message in the
-  /// mapped file, not in a decompressed chunk or a copy).
-  std::string_view data_view(const Message& m, bool* lasting = nullptr) const;
+  std::string_view data_view(const Message& m) const;
+  /// The bytes of one message kept where the caller owns them: read into `buf` (an MCAP message
+  /// outside a chunk or in an uncompressed one: McapReader::message_copy), valid while `buf` and
+  /// the bag live. Empty for a message in a compressed chunk and for a ROS 1 bag (data_view()).
+  std::optional<std::string_view> data_copy(const Message& m, ReadBuffer& buf) const;
   /// /tf and /tf_static of the whole recording.
   TfBuffer tf() const;
   /// Where a file of the recording stops short or could not be read (one line each); empty if none.

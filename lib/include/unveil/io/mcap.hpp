@@ -7,9 +7,12 @@
 #pragma once
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "unveil/io/read_buffer.hpp"
 
 namespace unveil {
 
@@ -60,12 +63,11 @@ class McapReader {
   /// uncompressed one), or into this thread's last decompressed chunk, valid until this thread's
   /// next message_view of another chunk of a compressed file, and while the reader lives.
   std::string_view message_view(const McapMessageRef& ref) const;
-  /// Whether `bytes` (a message_view) lies in the file's own bytes (the map, or the bytes it was
-  /// read from), and so stays valid while the reader lives.
-  bool holds(std::string_view bytes) const {
-    const auto* p = reinterpret_cast<const unsigned char*>(bytes.data());
-    return p >= data_ && p + bytes.size() <= data_ + size_;
-  }
+  /// The bytes of one message in `buf` (read from the file with pread: the kernel copies them at
+  /// memory speed, where reading a large message through the map takes a fault or a TLB miss
+  /// every few pages), or in the file's own bytes when it was read from memory; valid while `buf`
+  /// and the reader live. Empty when the message is in a compressed chunk (message_view gives it).
+  std::optional<std::string_view> message_copy(const McapMessageRef& ref, ReadBuffer& buf) const;
   /// Non-empty when the file does not end properly or a chunk cannot be read: where and why.
   const std::string& truncation() const { return truncation_; }
   /// Whether the index came from the summary section (rather than a scan of the data section).
@@ -86,12 +88,16 @@ class McapReader {
   void scan();
   /// The records of chunk `c`: a view into the file when uncompressed, else decompressed into `out`.
   std::string_view chunk_records(const Chunk& c, std::string& out) const;
+  /// The message's bytes (in the map, the held bytes or this thread's decompressed chunk), and
+  /// whether they lie in the file's own bytes.
+  std::string_view locate(const McapMessageRef& ref, bool* in_file) const;
   /// Maps the pages of a large message read from the file at once (madvise MADV_POPULATE_READ).
   void prefault(std::string_view bytes) const;
 
   std::string path_;
   std::string owned_;  ///< the bytes when read from memory (data_ points into them), else empty
   bool mapped_ = false;
+  int fd_ = -1;  ///< the mapped file, open for message_copy()
   const unsigned char* data_ = nullptr;
   std::size_t size_ = 0;
   std::vector<McapChannel> channels_;
