@@ -13,7 +13,9 @@ class ReadBuffer {
  public:
   ReadBuffer() = default;
   ~ReadBuffer();
+  /// Takes the memory of `other`, which is left with none.
   ReadBuffer(ReadBuffer&& other) noexcept;
+  /// Frees this buffer's memory and takes that of `other`, which is left with none.
   ReadBuffer& operator=(ReadBuffer&& other) noexcept;
   ReadBuffer(const ReadBuffer&) = delete;
   ReadBuffer& operator=(const ReadBuffer&) = delete;

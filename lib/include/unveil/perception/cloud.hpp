@@ -34,7 +34,10 @@ struct PackedPoints {
   const unsigned char* data = nullptr;  ///< the first record
   std::size_t count = 0;                ///< records
   std::size_t stride = 16;              ///< bytes from one record to the next
-  std::size_t x = 0, y = 4, z = 8, rgb = 12;  ///< byte offsets of the fields in a record
+  std::size_t x = 0;    ///< byte offset of x in a record
+  std::size_t y = 4;    ///< byte offset of y
+  std::size_t z = 8;    ///< byte offset of z
+  std::size_t rgb = 12;  ///< byte offset of the packed colour
 };
 
 /// The valid points of a labeled cloud, split into OOI (label 1) and obstacle points.
