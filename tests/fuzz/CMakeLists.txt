@@ -49,7 +49,8 @@ target_link_libraries(unveil_parsers PUBLIC Eigen3::Eigen ${PCL_IO_LIBRARY} ${PC
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
-add_library(unveil_ros_readers STATIC ${UNVEIL_ROOT}/lib/src/io/mcap.cpp ${UNVEIL_ROOT}/lib/src/io/ros_msgs.cpp)
+add_library(unveil_ros_readers STATIC ${UNVEIL_ROOT}/lib/src/io/mcap.cpp ${UNVEIL_ROOT}/lib/src/io/ros_msgs.cpp
+                                      ${UNVEIL_ROOT}/lib/src/io/read_buffer.cpp)
 target_compile_options(unveil_ros_readers PRIVATE ${UNVEIL_FUZZ_SANITIZERS} -fsanitize=fuzzer-no-link)
 target_link_libraries(unveil_ros_readers PUBLIC unveil_parsers PkgConfig::ZSTD PkgConfig::LZ4)
 

@@ -1,14 +1,15 @@
 // libFuzzer target: an MCAP file as `unveil replay/info/extract` read it. The reader indexes it
 // (summary or scan), every message is fetched (viewed in place), and each is decoded as a PointCloud2 (and its cloud
-// built, and classified in place where replay would read it so) and as a TFMessage. Any outcome but a value or unveil::Error is a finding; so is a
+// built, and its in-place view checked where replay would read it so), and as a TFMessage;
+// uncompressed messages are also copied as replay copies them. Any outcome but a value or unveil::Error is a finding; so is a
 // non-Error exception, and a cloud whose size disagrees with its width and height.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
 #include "unveil/core/error.hpp"
 #include "unveil/io/mcap.hpp"
 #include "unveil/io/ros_msgs.hpp"
-#include "unveil/perception/stages.hpp"
 
 namespace {
 
@@ -29,10 +30,16 @@ void decode_all(std::string_view bytes) {
     const unveil::PointCloud2 m = unveil::decode_pointcloud2(bytes, unveil::RosEncoding::cdr, &points);
     const unveil::PcdCloud pc = unveil::pointcloud2_to_cloud(m, points, 3);
     if (pc.cloud.size() != (static_cast<std::size_t>(m.width) * m.height + 2) / 3) fail("every-3rd cloud size");
-    // Where the layout allows it, the pipeline reads the records in place: the same points.
+    // Where the layout allows it, the pipeline reads the records in place (classify_frame of
+    // PackedPoints, checked against the converted cloud by the unit tests): every field of every
+    // record must lie inside the point data.
     if (const auto packed = unveil::packed_points(m, points)) {
-      const unveil::LabeledPoints a = unveil::classify_frame(*packed, 3), b = unveil::classify_frame(pc.cloud, 1);
-      if (a.ooi != b.ooi || a.obstacles != b.obstacles) fail("classify_frame in place differs from the converted cloud");
+      const std::size_t last = std::max({packed->x, packed->y, packed->z, packed->rgb}) + 4;
+      if (packed->count != static_cast<std::size_t>(m.width) * m.height) fail("packed record count != width * height");
+      if (packed->count > 0 && (last > packed->stride || (packed->count - 1) * packed->stride + last > points.size()))
+        fail("packed records reach past the point data");
+      if (packed->count > 0 && packed->data != reinterpret_cast<const unsigned char*>(points.data()))
+        fail("packed records do not start at the point data");
     }
   } catch (const unveil::Error&) {
   }
