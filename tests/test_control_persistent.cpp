@@ -231,6 +231,12 @@ TEST_CASE("persistent parameters are validated field by field", "[control][persi
   p = PersistentParams{};
   p.dead_zone = 1.0;
   CHECK(p.validate().find("dead_zone") != std::string::npos);
+  p = PersistentParams{};
+  p.hold_bin = 0.0;
+  CHECK(p.validate().find("hold_bin") != std::string::npos);
+  p = PersistentParams{};
+  p.hold_axis_radius = std::nan("");
+  CHECK(p.validate().find("hold_axis_radius") != std::string::npos);
 }
 
 TEST_CASE("occlusion field equals its definition summed over every pair (the box prefilter loses none)",
@@ -306,4 +312,44 @@ TEST_CASE("the free roll about the optical axis acts only near a joint limit, an
   unveil::TwoRateLoopParams bad = on;
   bad.limit_avoid_dead_zone = -0.1;
   CHECK(bad.validate().find("limit_avoid_dead_zone") != std::string::npos);
+}
+
+TEST_CASE("the hold chooses the view that saw the most voxels, or the longest stretch of the stalk",
+          "[control][persistent][patience]") {
+  // A vertical stalk on the z axis. View A saw its whole 60 mm length as a thin line (15 voxels of
+  // 4 mm); view B saw only its lower 30 mm, but over 9 mm of width (32 voxels).
+  Points a, b;
+  for (int k = 0; k < 60; ++k) a.emplace_back(0.0, 0.0, (k + 0.5) * 1e-3);
+  for (int k = 0; k < 30; ++k)
+    for (double x : {-0.0045, -0.0015, 0.0015, 0.0045}) b.emplace_back(x, 0.0, (k + 0.5) * 1e-3);
+  PersistentParams params;
+  OoiMemory memory(params);
+  unveil::PatienceState patience;
+  const Eigen::Isometry3d I = Eigen::Isometry3d::Identity();
+  const V3 cam_a(1.0, 0.0, 0.03), cam_b(0.0, 1.0, 0.03);
+  memory.update(a, I, nullptr, 0);
+  REQUIRE(memory.seen_keys().size() == 15);
+  patience.observe(0.0, a.size(), memory.seen_keys(), cam_a, true, a);
+  memory.update(b, I, nullptr, 1);
+  REQUIRE(memory.seen_keys().size() == 32);
+  patience.observe(0.1, b.size(), memory.seen_keys(), cam_b, true, b);
+  patience.observe(0.2, a.size(), {}, V3(5.0, 5.0, 5.0), false, a);  // off the boundary: no candidate
+  REQUIRE(patience.views.size() == 2);
+
+  unveil::PatienceState by_voxels = patience, by_length = patience;
+  by_voxels.choose(&memory);
+  CHECK(by_voxels.chosen);
+  CHECK(by_voxels.p_world_best.isApprox(cam_b));  // 32 of the 39 voxels against 15
+  params.hold_by_length = true;
+  by_length.choose(&memory, &params);
+  CHECK(by_length.p_world_best.isApprox(cam_a));  // 60 bins of 1 mm against 30
+  // Points beyond hold_axis_radius of the axis do not count: A's line moved 2 cm off it counts none.
+  unveil::PatienceState off = patience;
+  for (auto& p : off.views[0].ooi_world) p.x() += 0.02;
+  off.choose(&memory, &params);
+  CHECK(off.p_world_best.isApprox(cam_b));
+  // Once chosen, the choice stays.
+  by_length.views.clear();
+  by_length.choose(&memory, &params);
+  CHECK(by_length.p_world_best.isApprox(cam_a));
 }

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "unveil/control/params.hpp"
 
@@ -31,6 +32,8 @@ std::string PersistentParams::validate() const {
   if (!(std::isfinite(clearance_speed) && clearance_speed >= 0.0)) return invalid_field("clearance_speed", clearance_speed, "finite and >= 0");
   if (!(std::isfinite(budget_s) && budget_s >= 0.0)) return invalid_field("budget_s", budget_s, "finite and >= 0");
   if (!pos(hold_gain)) return invalid_field("hold_gain", hold_gain, "finite and positive");
+  if (!(hold_bin >= 1e-5 && hold_bin <= 1.0)) return invalid_field("hold_bin", hold_bin, "in [1e-5, 1] m");
+  if (!pos(hold_axis_radius)) return invalid_field("hold_axis_radius", hold_axis_radius, "finite and positive");
   if (!pos(search_voxel)) return invalid_field("search_voxel", search_voxel, "finite and positive");
   if (search_frames < 1) return invalid_field("search_frames", search_frames, "at least 1");
   if (!(std::isfinite(search_radius) && search_radius >= 0.0)) return invalid_field("search_radius", search_radius, "finite and >= 0");
@@ -252,15 +255,28 @@ Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_ca
 // 4. Patience
 
 void PatienceState::observe(double t, std::size_t n, std::vector<std::tuple<long, long, long>> seen,
-                            const Eigen::Vector3d& p_world_cam, bool on_boundary) {
+                            const Eigen::Vector3d& p_world_cam, bool on_boundary, Points ooi_world) {
   if (n == 0) return;
   if (t_detect < 0.0) t_detect = t;
-  if (on_boundary && !chosen) views.push_back(View{p_world_cam, std::move(seen), n});
+  if (on_boundary && !chosen) views.push_back(View{p_world_cam, std::move(seen), n, std::move(ooi_world)});
 }
 
-void PatienceState::choose(const OoiMemory* memory) {
+void PatienceState::choose(const OoiMemory* memory, const PersistentParams* by_length) {
   if (chosen) return;
   chosen = true;
+  // By length: the memory's principal axis through its centroid; a view scores the bins of
+  // hold_bin along it that its OOI points near the axis fall in.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero(), axis = Eigen::Vector3d::UnitZ();
+  const bool length = memory && by_length && memory->size() > 1;
+  if (length) {
+    const Points pts = memory->points_in(Eigen::Isometry3d::Identity());
+    for (const auto& p : pts) mean += p;
+    mean /= static_cast<double>(pts.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& p : pts) cov += (p - mean) * (p - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    axis = es.eigenvectors().col(2);
+  }
   double best = -1.0;
   for (const View& v : views) {
     double score = static_cast<double>(v.n);
@@ -268,6 +284,16 @@ void PatienceState::choose(const OoiMemory* memory) {
       std::size_t still = 0;  // voxels of this view the memory still holds
       for (const auto& k : v.seen) still += memory->contains(k) ? 1 : 0;
       score = memory->size() ? static_cast<double>(still) / static_cast<double>(memory->size()) : 0.0;
+    }
+    if (length) {
+      std::set<long> bins;
+      const double r2 = by_length->hold_axis_radius * by_length->hold_axis_radius;
+      for (const auto& p : v.ooi_world) {
+        const double s = axis.dot(p - mean);
+        if ((p - mean - s * axis).squaredNorm() > r2) continue;
+        bins.insert(std::lround(std::floor(s / by_length->hold_bin)));
+      }
+      score = static_cast<double>(bins.size()) + 1e-3 * score;  // the voxels' share breaks ties
     }
     if (score > best) {  // the first of equal views
       best = score;
@@ -453,12 +479,17 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
   const Eigen::Vector3d p_cam_roi = T_world_cam.inverse() * p_world_roi;
   const double dist = p_cam_roi.norm();
   const bool on_boundary = dist <= roi_radius + 0.005 && dist >= roi_radius - (params.standoff ? params.standoff_depth : 0.1) - 0.01;
+  Points view_ooi;  // the frame's OOI points in the world frame, for the hold's length score
+  if (params.hold_by_length && on_boundary && !state.patience.chosen) {
+    view_ooi.reserve(ooi_cam.size());
+    for (const auto& p : ooi_cam) view_ooi.push_back(T_world_cam * p);
+  }
   state.patience.observe(t, ooi_cam.size(), params.memory ? state.memory.seen_keys() : std::vector<std::tuple<long, long, long>>{},
-                         p_world_cam, on_boundary);
+                         p_world_cam, on_boundary, std::move(view_ooi));
   out.field = occlusion_field(pts, obstacles_cam, d_c, samples_per_sr, params);
   out.holding = state.patience.holding(t, params);
   if (out.holding) {
-    state.patience.choose(params.memory ? &state.memory : nullptr);
+    state.patience.choose(params.memory ? &state.memory : nullptr, params.hold_by_length ? &params : nullptr);
     out.holding = state.patience.chosen;
   }
 

@@ -76,11 +76,11 @@ void apply_persistent(const YAML::Node& map, const std::string& name, Persistent
                       {"standoff_gain", &p.standoff_gain}, {"upright_gain", &p.upright_gain}, {"limit_avoid_gain", &p.limit_avoid_gain},
                       {"limit_avoid_dead_zone", &p.limit_avoid_dead_zone}, {"clearance", &p.clearance},
                       {"clearance_zone", &p.clearance_zone}, {"clearance_speed", &p.clearance_speed},
-                      {"budget_s", &p.budget_s}, {"hold_gain", &p.hold_gain}, {"search_voxel", &p.search_voxel},
+                      {"budget_s", &p.budget_s}, {"hold_gain", &p.hold_gain}, {"hold_bin", &p.hold_bin}, {"hold_axis_radius", &p.hold_axis_radius}, {"search_voxel", &p.search_voxel},
                       {"search_radius", &p.search_radius}, {"search_max_angle", &p.search_max_angle},
                       {"search_extend", &p.search_extend}, {"search_margin", &p.search_margin},
                       {"search_speed", &p.search_speed}, {"search_gain", &p.search_gain}};
-  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}};
+  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"hold_by_length", &p.hold_by_length}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}};
   const Int ints[] = {{"memory_max_voxels", &p.memory_max_voxels}, {"memory_contradictions", &p.memory_contradictions},
                       {"search_frames", &p.search_frames}, {"search_rings", &p.search_rings}};
   std::vector<std::string> seen;

@@ -77,6 +77,12 @@ struct PersistentParams {
   /// tau = 0.4 s) the hold is damped with zeta = 1 / (2 sqrt(tau hold_gain)): 0.88 at 0.8; 2.5
   /// (zeta 0.5) leaves the camera swinging at 1-2 cm/s for seconds.
   double hold_gain = 0.8;
+  /// Score the candidate views of the hold by the length of the stalk they saw: the number of
+  /// bins of hold_bin along the memory's principal axis that the view's OOI points within
+  /// hold_axis_radius of the axis fall in (false: the share of the memory's voxels the view saw).
+  bool hold_by_length = false;
+  double hold_bin = 0.001;          ///< [m] bin along the axis (a row of the image is 0.44 mm at 0.4 m)
+  double hold_axis_radius = 0.015;  ///< [m] OOI points farther from the axis do not count
   // 5. Search along the ROI sphere.
   /// Use addition 5.
   bool search = true;
@@ -206,16 +212,18 @@ struct PatienceState {
     Eigen::Vector3d p_world_cam;
     std::vector<std::tuple<long, long, long>> seen;  ///< memory voxels it saw
     std::size_t n = 0;                                ///< OOI points it saw
+    Points ooi_world;                                 ///< its OOI points, world frame
   };
   std::vector<View> views;            ///< the frames on the ROI boundary since the detection
   /// Records a frame: n OOI points (the memory voxels `seen`) from p_world_cam at time t;
   /// `on_boundary` frames are candidates for the best view.
   void observe(double t, std::size_t n, std::vector<std::tuple<long, long, long>> seen, const Eigen::Vector3d& p_world_cam,
-               bool on_boundary);
+               bool on_boundary, Points ooi_world = {});
   /// True once the budget after the first detection has run out.
   bool holding(double t, const PersistentParams& params) const;
-  /// Chooses the best view against the memory as it is now (once; later calls keep it).
-  void choose(const OoiMemory* memory);
+  /// Chooses the best view against the memory as it is now (once; later calls keep it); by the
+  /// length of the memory each view saw when `by_length` (PersistentParams::hold_by_length).
+  void choose(const OoiMemory* memory, const PersistentParams* by_length = nullptr);
 };
 
 /// Obstacle points of the last search_frames frames, voxelised in the world frame (addition 5).
