@@ -92,7 +92,8 @@ LabeledPoints classify_frame(const Cloud& frame, int every, const SegmentParams&
 
 /// classify_frame() of points read in place from the caller's buffer (a recorded PointCloud2
 /// message): the same points, in the same order, as classify_frame() of the cloud of those records,
-/// without building it.
+/// without building it. Throws Error on bad params, and when records are given (count > 0) with no
+/// data, a zero stride, or a field that does not fit in the stride.
 LabeledPoints classify_frame(const PackedPoints& frame, int every, const SegmentParams& params = {},
                              SegmentStats* stats = nullptr);
 
