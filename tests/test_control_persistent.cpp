@@ -341,15 +341,15 @@ TEST_CASE("the hold chooses the view that saw the most voxels, or the longest st
   CHECK(by_voxels.chosen);
   CHECK(by_voxels.p_world_best.isApprox(cam_b));  // 32 of the 39 voxels against 15
   params.hold_by_length = true;
-  by_length.choose(&memory, &params);
+  by_length.choose(&memory, params);
   CHECK(by_length.p_world_best.isApprox(cam_a));  // 60 bins of 1 mm against 30
   // Points beyond hold_axis_radius of the axis do not count: A's line moved 2 cm off it counts none.
   unveil::PatienceState off = patience;
   for (auto& p : off.views[0].ooi_world) p.x() += 0.02;
-  off.choose(&memory, &params);
+  off.choose(&memory, params);
   CHECK(off.p_world_best.isApprox(cam_b));
   // Once chosen, the choice stays.
   by_length.views.clear();
-  by_length.choose(&memory, &params);
+  by_length.choose(&memory, params);
   CHECK(by_length.p_world_best.isApprox(cam_a));
 }

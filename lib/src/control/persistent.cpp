@@ -261,13 +261,13 @@ void PatienceState::observe(double t, std::size_t n, std::vector<std::tuple<long
   if (on_boundary && !chosen) views.push_back(View{p_world_cam, std::move(seen), n, std::move(ooi_world)});
 }
 
-void PatienceState::choose(const OoiMemory* memory, const PersistentParams* by_length) {
+void PatienceState::choose(const OoiMemory* memory, const PersistentParams& params) {
   if (chosen) return;
   chosen = true;
   // By length: the memory's principal axis through its centroid; a view scores the bins of
   // hold_bin along it that its OOI points near the axis fall in.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero(), axis = Eigen::Vector3d::UnitZ();
-  const bool length = memory && by_length && memory->size() > 1;
+  const bool length = memory && params.hold_by_length && memory->size() > 1;
   if (length) {
     const Points pts = memory->points_in(Eigen::Isometry3d::Identity());
     for (const auto& p : pts) mean += p;
@@ -287,11 +287,11 @@ void PatienceState::choose(const OoiMemory* memory, const PersistentParams* by_l
     }
     if (length) {
       std::set<long> bins;
-      const double r2 = by_length->hold_axis_radius * by_length->hold_axis_radius;
+      const double r2 = params.hold_axis_radius * params.hold_axis_radius;
       for (const auto& p : v.ooi_world) {
         const double s = axis.dot(p - mean);
         if ((p - mean - s * axis).squaredNorm() > r2) continue;
-        bins.insert(std::lround(std::floor(s / by_length->hold_bin)));
+        bins.insert(std::lround(std::floor(s / params.hold_bin)));
       }
       score = static_cast<double>(bins.size()) + 1e-3 * score;  // the voxels' share breaks ties
     }
@@ -489,7 +489,7 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
   out.field = occlusion_field(pts, obstacles_cam, d_c, samples_per_sr, params);
   out.holding = state.patience.holding(t, params);
   if (out.holding) {
-    state.patience.choose(params.memory ? &state.memory : nullptr, params.hold_by_length ? &params : nullptr);
+    state.patience.choose(params.memory ? &state.memory : nullptr, params);
     out.holding = state.patience.chosen;
   }
 

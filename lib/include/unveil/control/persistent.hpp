@@ -221,9 +221,10 @@ struct PatienceState {
                bool on_boundary, Points ooi_world = {});
   /// True once the budget after the first detection has run out.
   bool holding(double t, const PersistentParams& params) const;
-  /// Chooses the best view against the memory as it is now (once; later calls keep it); by the
-  /// length of the memory each view saw when `by_length` (PersistentParams::hold_by_length).
-  void choose(const OoiMemory* memory, const PersistentParams* by_length = nullptr);
+  /// Chooses the best view against the memory as it is now (once; later calls keep it): by the
+  /// share of its voxels each view saw or, with params.hold_by_length, by the length of the
+  /// stalk it saw (hold_bin, hold_axis_radius).
+  void choose(const OoiMemory* memory, const PersistentParams& params = {});
 };
 
 /// Obstacle points of the last search_frames frames, voxelised in the world frame (addition 5).
