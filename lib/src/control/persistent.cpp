@@ -254,6 +254,20 @@ Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_ca
 // ------------------------------------------------------------------------------------------------
 // 4. Patience
 
+namespace {
+/// The principal line of `pts` (at least one): their centroid and the unit eigenvector of their
+/// scatter matrix with the largest eigenvalue.
+void principal_line(const Points& pts, Eigen::Vector3d& centre, Eigen::Vector3d& axis) {
+  centre = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) centre += p;
+  centre /= static_cast<double>(pts.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) C += (p - centre) * (p - centre).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
+  axis = eig.eigenvectors().col(2);
+}
+}  // namespace
+
 void PatienceState::observe(double t, std::size_t n, std::vector<std::tuple<long, long, long>> seen,
                             const Eigen::Vector3d& p_world_cam, bool on_boundary, Points ooi_world) {
   if (n == 0) return;
@@ -268,15 +282,7 @@ void PatienceState::choose(const OoiMemory* memory, const PersistentParams& para
   // hold_bin along it that its OOI points near the axis fall in.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero(), axis = Eigen::Vector3d::UnitZ();
   const bool length = memory && params.hold_by_length && memory->size() > 1;
-  if (length) {
-    const Points pts = memory->points_in(Eigen::Isometry3d::Identity());
-    for (const auto& p : pts) mean += p;
-    mean /= static_cast<double>(pts.size());
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (const auto& p : pts) cov += (p - mean) * (p - mean).transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
-    axis = es.eigenvectors().col(2);
-  }
+  if (length) principal_line(memory->points_in(Eigen::Isometry3d::Identity()), mean, axis);
   double best = -1.0;
   for (const View& v : views) {
     double score = static_cast<double>(v.n);
@@ -368,13 +374,8 @@ namespace {
 Points targets_of(const Points& ooi_world, double extend, double step) {
   Points t = ooi_world;
   if (ooi_world.size() < 3 || !(extend > 0.0)) return t;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (const auto& p : ooi_world) c += p;
-  c /= static_cast<double>(ooi_world.size());
-  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-  for (const auto& p : ooi_world) C += (p - c) * (p - c).transpose();
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
-  const Eigen::Vector3d axis = eig.eigenvectors().col(2);
+  Eigen::Vector3d c, axis;
+  principal_line(ooi_world, c, axis);
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
   for (const auto& p : ooi_world) {
     lo = std::min(lo, axis.dot(p - c));
