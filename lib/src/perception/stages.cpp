@@ -320,7 +320,7 @@ LabeledPoints classify_records(const FrameReader& frame, std::size_t total, int 
       const std::size_t k0 = static_cast<std::size_t>(c) * kChunk, k1 = std::min(count, k0 + kChunk);
       Eigen::Vector3d* obs = base + k0;      // obs[0], obs[1], ...
       Eigen::Vector3d* ooi = base + k1 - 1;  // ooi[0], ooi[-1], ...
-      Part& pc = part[static_cast<std::size_t>(c)];
+      Part pc;  // counted in locals: the threads' neighbouring parts share cache lines
       for (std::size_t k = k0; k < k1; ++k) {
         const std::size_t at = k * step;
         frame.prefetch(at + kPrefetch * step);  // a strided read: ask for the line early
@@ -336,6 +336,7 @@ LabeledPoints classify_records(const FrameReader& frame, std::size_t total, int 
         if (sel) *(ooi - static_cast<std::ptrdiff_t>(pc.ooi++)) = Eigen::Vector3d(x, y, z);
         else obs[pc.obs++] = Eigen::Vector3d(x, y, z);
       }
+      part[static_cast<std::size_t>(c)] = pc;
     }
   });
   std::vector<std::size_t> at_ooi(chunks + 1, 0), at_obs(chunks + 1, 0);
