@@ -203,7 +203,7 @@ RaySplit split_rays(const std::vector<Ray>& rays, double reach) {
 std::vector<std::uint32_t> cull_obstacles(const Points& obs, const RaySplit& s, double reach, const Kernels& kern,
                                           int threads, std::size_t* m) {
   const long mo = static_cast<long>(obs.size());
-  constexpr long kBlock = 2048;
+  constexpr long kBlock = 4096;
   const long blocks = (mo + kBlock - 1) / kBlock;
   std::vector<std::vector<std::uint32_t>> kept_in(static_cast<std::size_t>(blocks));
   std::vector<long> valid_in(static_cast<std::size_t>(blocks), 0);
@@ -368,28 +368,36 @@ UnveilResult run_frustum(const std::vector<Ray>& rays, const Points& obs, const 
   const long nr = static_cast<long>(split.regular.size());
   const KernelConsts kc(params);
   const long no = static_cast<long>(split.odd.size());
+  // Counted only for UNVEIL_PRUNE_STATS: an atomic written per chunk shares a cache line with
+  // this call's locals, which the helper reads for every ray.
+  const bool stats = std::getenv("UNVEIL_PRUNE_STATS") != nullptr;
   std::atomic<std::size_t> tested_total{0};
-  // The regular rays, then the odd ones, in chunks of 8 (see parallel_internal.hpp).
+  // The regular rays, then the odd ones, in chunks of 8 (see parallel_internal.hpp). A ray's sums
+  // are kept in a local and stored once: neighbouring rays' FactoredAcc share cache lines, and
+  // the two threads' chunks meet there.
   parallel_chunks(nr + no, 8, threads, [&](long q0, long q1) {
     static thread_local Batch buf;  // the scratch of this thread, kept from call to call
     std::size_t tested = 0;
     for (long q = q0; q < std::min(q1, nr); ++q) {
       const std::uint32_t i = split.regular[static_cast<std::size_t>(q)];
+      FactoredAcc a;
       collect_runs(split.fr[i], bins, buf);  // the ray's runs, then the vector passes over them
-      tested += evaluate(rays[i], bins.sx.data(), bins.sy.data(), bins.sz.data(), params, kc, kern, buf, facc[i]);
+      tested += evaluate(rays[i], bins.sx.data(), bins.sy.data(), bins.sz.data(), params, kc, kern, buf, a);
       for (std::uint32_t j : bins.near) {
         const Eigen::Vector3d& p_o = obs[j];
-        add_pair_fast(rays[i], p_o.x(), p_o.y(), p_o.z(), params, kc, facc[i]);
+        add_pair_fast(rays[i], p_o.x(), p_o.y(), p_o.z(), params, kc, a);
       }
+      facc[i] = a;
     }
     for (long q = std::max(q0, nr); q < q1; ++q) {
       const std::uint32_t i = split.odd[static_cast<std::size_t>(q - nr)];
-      for (const Eigen::Vector3d& p_o : obs)
-        add_pair_fast(rays[i], p_o.x(), p_o.y(), p_o.z(), params, kc, facc[i]);
+      FactoredAcc a;
+      for (const Eigen::Vector3d& p_o : obs) add_pair_fast(rays[i], p_o.x(), p_o.y(), p_o.z(), params, kc, a);
+      facc[i] = a;
     }
-    tested_total.fetch_add(tested, std::memory_order_relaxed);
+    if (stats) tested_total.fetch_add(tested, std::memory_order_relaxed);
   });
-  if (std::getenv("UNVEIL_PRUNE_STATS"))
+  if (stats)
     std::fprintf(stderr, "frustum: %zu rays (%zu odd), %zu obstacles kept of %zu (%zu near), %zu layers, %zu cells, %zu candidates tested\n",
                  rays.size(), split.odd.size(), kept.size(), m, bins.near.size(), bins.layers.size(),
                  bins.cell_start.empty() ? std::size_t{0} : bins.cell_start.size() - 1, tested_total.load());
