@@ -76,23 +76,16 @@ RunResult run_unveil(const std::string& args, const std::string& stdin_text) {
   return run_shell("\"$UNVEIL\" " + args, stdin_text);
 }
 
-std::string json_lines_without(const std::string& text, const std::string& key) {
+std::string json_lines_without(const std::string& text, std::initializer_list<const char*> keys) {
   std::string s;
   for (auto j : json_lines(text)) {
-    j.erase(key);
+    for (const char* key : keys) j.erase(key);
     s += j.dump() + "\n";
   }
   return s;
 }
 
-std::string replay_lines_untimed(const std::string& text) {
-  std::string s;
-  for (auto j : json_lines(text)) {
-    for (const char* key : {"ms", "read_ms", "wait_ms"}) j.erase(key);
-    s += j.dump() + "\n";
-  }
-  return s;
-}
+std::string replay_lines_untimed(const std::string& text) { return json_lines_without(text, {"ms", "read_ms", "wait_ms"}); }
 
 int run_four_shards_under_parallel(const std::string& job) {
   if (run_shell("parallel --will-cite --version").exit_code != 0)

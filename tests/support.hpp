@@ -1,6 +1,7 @@
 // Helpers shared by the tests: running the unveil tool, temporary files, random clouds.
 #pragma once
 #include <Eigen/Core>
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
@@ -28,8 +29,8 @@ void write_text(const std::string& path, const std::string& text);
 std::string read_file(const std::string& path);
 /// One JSON value per non-empty line of `text` (the tools' JSON-lines output).
 std::vector<nlohmann::json> json_lines(const std::string& text);
-/// The JSON lines of `text` again, one per line, without the key `key` (a timing, for comparisons).
-std::string json_lines_without(const std::string& text, const std::string& key);
+/// The JSON lines of `text` again, one per line, without the keys `keys` (timings, for comparisons).
+std::string json_lines_without(const std::string& text, std::initializer_list<const char*> keys);
 /// The JSON lines of `unveil replay` without their timings (ms, read_ms, wait_ms).
 std::string replay_lines_untimed(const std::string& text);
 

@@ -260,7 +260,7 @@ TEST_CASE("replay --views: one PNG per written frame of a vine recording, shards
   INFO(r.err);
   REQUIRE(plain.exit_code == 0);
   REQUIRE(r.exit_code == 0);
-  CHECK(test::json_lines_without(r.out, "ms") == test::json_lines_without(plain.out, "ms"));
+  CHECK(test::json_lines_without(r.out, {"ms"}) == test::json_lines_without(plain.out, {"ms"}));
   std::set<std::string> want;
   for (const auto& j : test::json_lines(r.out)) want.insert(padded(j.at("frame").get<long>()));
   REQUIRE(want.size() >= 3);

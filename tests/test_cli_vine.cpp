@@ -32,7 +32,7 @@ double rel_diff(const Twist& a, const Twist& b) {
 }
 
 // Replay output without the wall-time field, which differs between runs.
-std::string without_ms(const std::string& out) { return test::json_lines_without(out, "ms"); }
+std::string without_ms(const std::string& out) { return test::json_lines_without(out, {"ms"}); }
 
 // Frames of a recording whose PCD was written (the ones replay processes).
 std::size_t written_frames(const Recording& rec) {

@@ -37,7 +37,7 @@ nlohmann::json without_timing(nlohmann::json j) {
   return j;
 }
 
-std::string without_ms(const std::string& out) { return test::json_lines_without(out, "ms"); }
+std::string without_ms(const std::string& out) { return test::json_lines_without(out, {"ms"}); }
 
 /// `unveil merge ARGS` refused with one line on stderr containing `what`.
 void check_refused(const std::string& args, const std::string& what) {
