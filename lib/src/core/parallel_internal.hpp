@@ -16,7 +16,9 @@
 // the caller thus does the work alone, at about its 1-thread speed. Idle, a helper spins for
 // kSpinMicros after each job (a frame's jobs follow each other within that time, as do the frames
 // of a tight loop), then blocks on a condition variable, so that it costs nothing between frames
-// of a real camera; the wake-up then costs one notify.
+// of a real camera; the wake-up then costs one notify. The spin yields its core every 64 pauses:
+// beside a busy process the scheduler may put the helper on the caller's core, and a helper that
+// only paused would hold the caller off that core for the whole spin, after every job.
 #pragma once
 #include <algorithm>
 #include <atomic>
@@ -133,7 +135,11 @@ class ChunkPool {
         int k = 0;
         while (!fresh(s = state_.load(std::memory_order_acquire), seen)) {
           cpu_relax();
-          if ((++k & 63) == 0 && std::chrono::steady_clock::now() > until) break;
+          if ((++k & 63) != 0) continue;
+          if (std::chrono::steady_clock::now() > until) break;
+          // A thread waiting for this core (the caller itself, when the scheduler has put both
+          // here beside a busy process) runs now instead of after this spin.
+          std::this_thread::yield();
         }
         if (!fresh(s, seen)) {
           std::unique_lock<std::mutex> lk(wake_mutex_);
