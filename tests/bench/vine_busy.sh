@@ -11,6 +11,7 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${BUILD_DIR:-$root/build}
 rounds=${1:-4}
 shift || true
+if ! [[ $rounds =~ ^[1-9][0-9]*$ ]]; then echo "vine_busy.sh: ROUNDS must be a positive integer, not '$rounds'" >&2; exit 2; fi
 busy_kind=${BUSY:-yes}
 case "$busy_kind" in yes|spin) ;; *) echo "vine_busy.sh: BUSY must be yes or spin, not '$busy_kind'" >&2; exit 2 ;; esac
 work=$(mktemp -d)
