@@ -6,6 +6,7 @@
 
 #include "unveil/control/persistent.hpp"
 #include "unveil/control/roi.hpp"
+#include "unveil/io/config.hpp"
 #include "unveil/robot/two_rate_loop.hpp"
 #include "unveil/robot/ur5e.hpp"
 
@@ -352,4 +353,51 @@ TEST_CASE("the hold chooses the view that saw the most voxels, or the longest st
   by_length.views.clear();
   by_length.choose(&memory, params);
   CHECK(by_length.p_world_best.isApprox(cam_a));
+}
+
+TEST_CASE("the hold by area chooses the view that saw the most stalk surface, whatever its distance",
+          "[control][persistent][patience]") {
+  // The same 60 mm stalk seen from two frames on the ROI boundary: view A from 0.40 m with 100
+  // OOI points, view B from 0.34 m with 130 (nearer, so more points for less surface). The area
+  // sum of z^2 is 100 * 0.16 = 16 against 130 * 0.1156 = 15.0: A saw more of the stalk.
+  PersistentParams p;
+  p.search = false;
+  p.budget_s = 0.5;
+  p.hold_by_area = true;
+  const V3 roi_world(0.0, 0.0, 0.0);
+  auto stalk_at = [](double z, int n) {
+    Points pts;
+    for (int k = 0; k < n; ++k) pts.emplace_back(0.0, -0.03 + 0.06 * (k + 0.5) / n, z);
+    return pts;
+  };
+  auto camera_at = [](const V3& eye) {  // looking along -x at the origin
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() << 0, 0, -1, 1, 0, 0, 0, -1, 0;  // columns: x_cam = +y, y_cam = -z, z_cam = -x
+    T.translation() = eye;
+    return T;
+  };
+  const Eigen::Isometry3d Ta = camera_at(V3(0.40, 0.0, 0.0)), Tb = camera_at(V3(0.34, 0.0, 0.0));
+  REQUIRE((Ta.inverse() * roi_world).isApprox(V3(0.0, 0.0, 0.40)));
+  for (bool by_area : {true, false}) {
+    PersistentParams q = p;
+    q.hold_by_area = by_area;
+    q.memory = false;  // without the memory the count score is the OOI count of the view
+    unveil::PersistentState st(q);
+    unveil::persistent_v_c2(stalk_at(0.40, 100), {}, Ta, roi_world, 0.4, 0.5, 0.0, 0, nullptr, 1e-3, 1e6, q, st);
+    unveil::persistent_v_c2(stalk_at(0.34, 130), {}, Tb, roi_world, 0.4, 0.5, 0.1, 1, nullptr, 1e-3, 1e6, q, st);
+    REQUIRE(st.patience.views.size() == 2);
+    if (by_area) {
+      CHECK(st.patience.views[0].area == Approx(100 * 0.16));
+      CHECK(st.patience.views[1].area == Approx(130 * 0.34 * 0.34));
+    }
+    const auto s = unveil::persistent_v_c2(stalk_at(0.34, 130), {}, Tb, roi_world, 0.4, 0.5, 0.6, 2, nullptr, 1e-3, 1e6, q, st);
+    CHECK(s.holding);
+    CHECK(st.patience.p_world_best.isApprox(by_area ? Ta.translation() : Tb.translation()));
+  }
+  // The YAML key.
+  unveil::ControlParams cp;
+  PersistentParams from_yaml;
+  unveil::apply_control_yaml_text("persistent: {hold_by_area: true}\n", "c.yaml", cp, nullptr, &from_yaml);
+  CHECK(from_yaml.hold_by_area);
+  CHECK(!PersistentParams{}.hold_by_area);
 }

@@ -269,10 +269,10 @@ void principal_line(const Points& pts, Eigen::Vector3d& centre, Eigen::Vector3d&
 }  // namespace
 
 void PatienceState::observe(double t, std::size_t n, std::vector<std::tuple<long, long, long>> seen,
-                            const Eigen::Vector3d& p_world_cam, bool on_boundary, Points ooi_world) {
+                            const Eigen::Vector3d& p_world_cam, bool on_boundary, Points ooi_world, double area) {
   if (n == 0) return;
   if (t_detect < 0.0) t_detect = t;
-  if (on_boundary && !chosen) views.push_back(View{p_world_cam, std::move(seen), n, std::move(ooi_world)});
+  if (on_boundary && !chosen) views.push_back(View{p_world_cam, std::move(seen), n, std::move(ooi_world), area});
 }
 
 void PatienceState::choose(const OoiMemory* memory, const PersistentParams& params) {
@@ -301,6 +301,7 @@ void PatienceState::choose(const OoiMemory* memory, const PersistentParams& para
       }
       score = static_cast<double>(bins.size()) + 1e-3 * score;  // the voxels' share breaks ties
     }
+    if (params.hold_by_area) score = v.area;
     if (score > best) {  // the first of equal views
       best = score;
       p_world_best = v.p_world_cam;
@@ -485,8 +486,11 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
     view_ooi.reserve(ooi_cam.size());
     for (const auto& p : ooi_cam) view_ooi.push_back(T_world_cam * p);
   }
+  double area = 0.0;
+  if (params.hold_by_area)
+    for (const auto& p : ooi_cam) area += p.z() * p.z();
   state.patience.observe(t, ooi_cam.size(), params.memory ? state.memory.seen_keys() : std::vector<std::tuple<long, long, long>>{},
-                         p_world_cam, on_boundary, std::move(view_ooi));
+                         p_world_cam, on_boundary, std::move(view_ooi), area);
   out.field = occlusion_field(pts, obstacles_cam, d_c, samples_per_sr, params);
   out.holding = state.patience.holding(t, params);
   if (out.holding) {

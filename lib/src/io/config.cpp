@@ -80,7 +80,7 @@ void apply_persistent(const YAML::Node& map, const std::string& name, Persistent
                       {"search_radius", &p.search_radius}, {"search_max_angle", &p.search_max_angle},
                       {"search_extend", &p.search_extend}, {"search_margin", &p.search_margin},
                       {"search_speed", &p.search_speed}, {"search_gain", &p.search_gain}};
-  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"hold_by_length", &p.hold_by_length}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}};
+  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"hold_by_length", &p.hold_by_length}, {"hold_by_area", &p.hold_by_area}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}};
   const Int ints[] = {{"memory_max_voxels", &p.memory_max_voxels}, {"memory_contradictions", &p.memory_contradictions},
                       {"search_frames", &p.search_frames}, {"search_rings", &p.search_rings}};
   std::vector<std::string> seen;

@@ -81,6 +81,10 @@ struct PersistentParams {
   /// bins of hold_bin along the memory's principal axis that the view's OOI points within
   /// hold_axis_radius of the axis fall in (false: the share of the memory's voxels the view saw).
   bool hold_by_length = false;
+  /// Score the candidate views of the hold by the stalk surface they saw: the sum of z^2 over the
+  /// view's OOI points (a pixel at depth z covers z^2 / (f_x f_y) of a surface facing the camera),
+  /// so that a view's score does not depend on what the memory holds when the hold begins.
+  bool hold_by_area = false;
   double hold_bin = 0.001;          ///< [m] bin along the axis (a row of the image is 0.44 mm at 0.4 m)
   double hold_axis_radius = 0.015;  ///< [m] OOI points farther from the axis do not count
   // 5. Search along the ROI sphere.
@@ -213,12 +217,13 @@ struct PatienceState {
     std::vector<std::tuple<long, long, long>> seen;  ///< memory voxels it saw
     std::size_t n = 0;                                ///< OOI points it saw
     Points ooi_world;                                 ///< its OOI points, world frame
+    double area = 0.0;                                ///< sum of z^2 over its OOI points [m^2]
   };
   std::vector<View> views;            ///< the frames on the ROI boundary since the detection
   /// Records a frame: n OOI points (the memory voxels `seen`) from p_world_cam at time t;
   /// `on_boundary` frames are candidates for the best view.
   void observe(double t, std::size_t n, std::vector<std::tuple<long, long, long>> seen, const Eigen::Vector3d& p_world_cam,
-               bool on_boundary, Points ooi_world = {});
+               bool on_boundary, Points ooi_world = {}, double area = 0.0);
   /// True once the budget after the first detection has run out.
   bool holding(double t, const PersistentParams& params) const;
   /// Chooses the best view against the memory as it is now (once; later calls keep it): by the
