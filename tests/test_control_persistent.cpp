@@ -363,7 +363,6 @@ TEST_CASE("the hold by area chooses the view that saw the most stalk surface, wh
   PersistentParams p;
   p.search = false;
   p.budget_s = 0.5;
-  p.hold_by_area = true;
   const V3 roi_world(0.0, 0.0, 0.0);
   auto stalk_at = [](double z, int n) {
     Points pts;

@@ -278,15 +278,17 @@ void PatienceState::observe(double t, std::size_t n, std::vector<std::tuple<long
 void PatienceState::choose(const OoiMemory* memory, const PersistentParams& params) {
   if (chosen) return;
   chosen = true;
-  // By length: the memory's principal axis through its centroid; a view scores the bins of
-  // hold_bin along it that its OOI points near the axis fall in.
+  // By area: the view's own sum of z^2, whatever the memory holds. By length: the memory's
+  // principal axis through its centroid; a view scores the bins of hold_bin along it that its OOI
+  // points near the axis fall in.
+  const bool area = params.hold_by_area;
   Eigen::Vector3d mean = Eigen::Vector3d::Zero(), axis = Eigen::Vector3d::UnitZ();
-  const bool length = memory && params.hold_by_length && memory->size() > 1;
+  const bool length = !area && memory && params.hold_by_length && memory->size() > 1;
   if (length) principal_line(memory->points_in(Eigen::Isometry3d::Identity()), mean, axis);
   double best = -1.0;
   for (const View& v : views) {
-    double score = static_cast<double>(v.n);
-    if (memory) {
+    double score = area ? v.area : static_cast<double>(v.n);
+    if (memory && !area) {
       std::size_t still = 0;  // voxels of this view the memory still holds
       for (const auto& k : v.seen) still += memory->contains(k) ? 1 : 0;
       score = memory->size() ? static_cast<double>(still) / static_cast<double>(memory->size()) : 0.0;
@@ -301,7 +303,6 @@ void PatienceState::choose(const OoiMemory* memory, const PersistentParams& para
       }
       score = static_cast<double>(bins.size()) + 1e-3 * score;  // the voxels' share breaks ties
     }
-    if (params.hold_by_area) score = v.area;
     if (score > best) {  // the first of equal views
       best = score;
       p_world_best = v.p_world_cam;
@@ -486,8 +487,8 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
     view_ooi.reserve(ooi_cam.size());
     for (const auto& p : ooi_cam) view_ooi.push_back(T_world_cam * p);
   }
-  double area = 0.0;
-  if (params.hold_by_area)
+  double area = 0.0;  // the hold's area score, for the frames that are its candidates
+  if (params.hold_by_area && on_boundary && !state.patience.chosen)
     for (const auto& p : ooi_cam) area += p.z() * p.z();
   state.patience.observe(t, ooi_cam.size(), params.memory ? state.memory.seen_keys() : std::vector<std::tuple<long, long, long>>{},
                          p_world_cam, on_boundary, std::move(view_ooi), area);

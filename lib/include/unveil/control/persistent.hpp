@@ -205,7 +205,8 @@ Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_ca
 
 /// Addition 4: the best view so far and the budget.
 /// The best view is the frame, taken on the ROI boundary, that saw the largest share of the voxels
-/// the memory holds when the hold begins (or, without the memory, the most OOI points).
+/// the memory holds when the hold begins (or, without the memory, the most OOI points; with
+/// hold_by_area, the largest sum of z^2 over its OOI points).
 struct PatienceState {
   double t_detect = -1.0;             ///< capture time of the first frame with an OOI point
   bool chosen = false;                ///< the best view has been chosen (the hold has begun)
@@ -228,7 +229,8 @@ struct PatienceState {
   bool holding(double t, const PersistentParams& params) const;
   /// Chooses the best view against the memory as it is now (once; later calls keep it): by the
   /// share of its voxels each view saw or, with params.hold_by_length, by the length of the
-  /// stalk it saw (hold_bin, hold_axis_radius).
+  /// stalk it saw (hold_bin, hold_axis_radius); params.hold_by_area, by the surface it saw, wins
+  /// over both.
   void choose(const OoiMemory* memory, const PersistentParams& params = {});
 };
 
