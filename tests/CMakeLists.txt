@@ -70,3 +70,8 @@ endif()
 add_executable(replay_read bench/replay_read.cpp mcap_writer.cpp)
 unveil_set_options(replay_read)
 target_link_libraries(replay_read PRIVATE unveil::unveil PkgConfig::ZSTD PkgConfig::LZ4)
+
+# Where the views that unveil are, per random vine scene (docs/controller.md): measures, not a test.
+add_executable(view_landscape bench/view_landscape.cpp)
+unveil_set_options(view_landscape)
+target_link_libraries(view_landscape PRIVATE unveil::unveil)

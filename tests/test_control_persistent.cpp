@@ -400,3 +400,60 @@ TEST_CASE("the hold by area chooses the view that saw the most stalk surface, wh
   CHECK(from_yaml.hold_by_area);
   CHECK(!PersistentParams{}.hold_by_area);
 }
+
+TEST_CASE("the search's level arc and reach test choose only the candidates they allow", "[control][persistent]") {
+  // A vertical stalk 10 cm above the ROI centre, nothing in the obstacle map, the camera in front
+  // (along -y) on the boundary: every candidate sees the whole stalk, and the nearest one wins.
+  const V3 roi(0.0, 0.0, 1.0), approach(0.0, -1.0, 0.0);
+  Points stalk;
+  for (int k = 0; k <= 15; ++k) stalk.emplace_back(0.0, 0.0, 1.10 - 0.004 * k);
+  PersistentParams p;
+  p.search_band = true;
+  p.search_band_elevation = 0.05;
+  p.search_band_min_azimuth = 1.0;
+  p.search_max_angle = 1.4;
+  const unveil::ObstacleMap map(p);
+  const V3 cam = roi + 0.4 * approach;
+  const double az0 = std::atan2(approach.y(), approach.x());
+  auto azimuth_elevation = [&](const V3& eye, double& az, double& el) {
+    const V3 d = (eye - roi).normalized();
+    az = std::abs(std::remainder(std::atan2(d.y(), d.x()) - az0, 2.0 * M_PI));
+    el = std::asin(d.z());
+  };
+  const unveil::ViewPlan plan = unveil::plan_view(stalk, map, roi, approach, cam, 0.4, 0.5, p);
+  REQUIRE(plan.valid);
+  double az = 0.0, el = 0.0;
+  azimuth_elevation(plan.p_world_target, az, el);
+  CHECK(el == Approx(0.05).margin(1e-9));
+  CHECK(az == Approx(1.0).margin(1e-9));  // the nearest candidate of the arc: its first azimuth
+  CHECK((plan.p_world_target - roi).norm() == Approx(0.4 - p.search_radius).margin(1e-12));
+  // The current view is not on the arc: it does not compete.
+  CHECK(plan.score_current == 0.0);
+  CHECK(plan.candidates == 2 * 5);  // azimuths 1.0, 1.1, ..., 1.4 on either side
+
+  // A shoulder out on +x: only the +x side of the arc is within reach.
+  const V3 shoulder(1.0, 0.0, 1.0);
+  p.search_reach = 1.0;
+  const unveil::ViewPlan reach = unveil::plan_view(stalk, map, roi, approach, cam, 0.4, 0.5, p, &shoulder);
+  REQUIRE(reach.valid);
+  CHECK(reach.p_world_target.x() > roi.x());
+  CHECK((reach.p_world_target - shoulder).norm() <= 1.0);
+  CHECK(reach.candidates == 5);
+  // Nothing within reach: no target.
+  p.search_reach = 0.1;
+  CHECK_FALSE(unveil::plan_view(stalk, map, roi, approach, cam, 0.4, 0.5, p, &shoulder).valid);
+  // Without the shoulder the reach test is off.
+  CHECK(unveil::plan_view(stalk, map, roi, approach, cam, 0.4, 0.5, p).candidates == 10);
+
+  // The YAML keys are read.
+  unveil::ControlParams cp;
+  PersistentParams q;
+  unveil::apply_control_yaml_text(
+      "persistent: {search_band: true, search_band_elevation: 0.1, search_band_min_azimuth: 0.5, search_band_step: 0.2, "
+      "search_reach: 0.7}\n", "c.yaml", cp, nullptr, &q);
+  CHECK(q.search_band);
+  CHECK(q.search_band_elevation == 0.1);
+  CHECK(q.search_band_min_azimuth == 0.5);
+  CHECK(q.search_band_step == 0.2);
+  CHECK(q.search_reach == 0.7);
+}

@@ -40,6 +40,12 @@ std::string PersistentParams::validate() const {
   if (!(std::isfinite(search_max_angle) && search_max_angle >= 0.0 && search_max_angle < 1.5))
     return invalid_field("search_max_angle", search_max_angle, "in [0, 1.5) rad");
   if (search_rings < 1) return invalid_field("search_rings", search_rings, "at least 1");
+  if (!(std::isfinite(search_band_elevation) && std::abs(search_band_elevation) < 1.5))
+    return invalid_field("search_band_elevation", search_band_elevation, "in (-1.5, 1.5) rad");
+  if (!(std::isfinite(search_band_min_azimuth) && search_band_min_azimuth >= 0.0 && search_band_min_azimuth <= search_max_angle))
+    return invalid_field("search_band_min_azimuth", search_band_min_azimuth, "in [0, search_max_angle] rad");
+  if (!(std::isfinite(search_reach) && search_reach >= 0.0)) return invalid_field("search_reach", search_reach, "finite and >= 0");
+  if (!(search_band_step >= 0.01 && search_band_step <= 1.5)) return invalid_field("search_band_step", search_band_step, "in [0.01, 1.5] rad");
   if (!(std::isfinite(search_extend) && search_extend >= 0.0)) return invalid_field("search_extend", search_extend, "finite and >= 0");
   if (!(std::isfinite(search_margin) && search_margin >= 0.0)) return invalid_field("search_margin", search_margin, "finite and >= 0");
   if (!pos(search_speed)) return invalid_field("search_speed", search_speed, "finite and positive");
@@ -415,7 +421,7 @@ double visible_share(const Points& targets, const ObstacleMap& map, const Eigen:
 
 ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen::Vector3d& p_world_roi,
                    const Eigen::Vector3d& approach_dir_world, const Eigen::Vector3d& p_world_cam, double roi_radius,
-                   double range, const PersistentParams& params) {
+                   double range, const PersistentParams& params, const Eigen::Vector3d* p_world_shoulder) {
   ViewPlan plan;
   if (ooi_world.empty() || !(approach_dir_world.norm() > 0.0)) return plan;
   const Points targets = targets_of(ooi_world, params.search_extend, params.memory_voxel);
@@ -426,15 +432,37 @@ ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen:
   e1.normalize();
   const Eigen::Vector3d e2 = a0.cross(e1);
   const double rad = roi_radius - params.search_radius;
+  std::vector<Eigen::Vector3d> dirs;  // candidate directions from the ROI centre
+  if (params.search_band) {
+    const double az0 = std::atan2(a0.y(), a0.x()), el = params.search_band_elevation;
+    for (double az = params.search_band_min_azimuth; az <= params.search_max_angle + 1e-9; az += params.search_band_step)
+      for (double side : {1.0, -1.0}) {
+        if (az == 0.0 && side < 0.0) continue;
+        const double a = az0 + side * az;
+        dirs.emplace_back(std::cos(el) * std::cos(a), std::cos(el) * std::sin(a), std::sin(el));
+      }
+    // In the band's mode the current view competes only when it is on the arc.
+    const Eigen::Vector3d c = (p_world_cam - p_world_roi).normalized();
+    const double az_c = std::abs(std::remainder(std::atan2(c.y(), c.x()) - az0, 2.0 * kPi));
+    const bool on_arc = std::abs(std::asin(std::clamp(c.z(), -1.0, 1.0)) - el) < 0.1 &&
+                        az_c >= params.search_band_min_azimuth - 0.1 && az_c <= params.search_max_angle + 0.1;
+    if (!on_arc) plan.score_current = 0.0;
+  } else {
+    for (int ring = 0; ring <= params.search_rings; ++ring) {
+      const double alpha = params.search_max_angle * ring / params.search_rings;
+      const int around = ring == 0 ? 1 : 8;
+      for (int k = 0; k < around; ++k) {
+        const double beta = 2.0 * kPi * k / around;
+        dirs.push_back(std::cos(alpha) * a0 + std::sin(alpha) * (std::cos(beta) * e1 + std::sin(beta) * e2));
+      }
+    }
+  }
   double best = -std::numeric_limits<double>::infinity();
-  for (int ring = 0; ring <= params.search_rings; ++ring) {
-    const double alpha = params.search_max_angle * ring / params.search_rings;
-    const int around = ring == 0 ? 1 : 8;
-    for (int k = 0; k < around; ++k) {
-      const double beta = 2.0 * kPi * k / around;
-      const Eigen::Vector3d d = std::cos(alpha) * a0 + std::sin(alpha) * (std::cos(beta) * e1 + std::sin(beta) * e2);
+  {
+    for (const Eigen::Vector3d& d : dirs) {
       const Eigen::Vector3d eye = p_world_roi + rad * d;
       if (std::isfinite(map.nearest(eye, params.clearance))) continue;  // too near a leaf
+      if (p_world_shoulder && params.search_reach > 0.0 && (eye - *p_world_shoulder).norm() > params.search_reach) continue;
       ++plan.candidates;
       const double score = visible_share(targets, map, eye, p_world_roi, range, params);
       // Prefer the nearer of two views (10 cm of travel cost 5 % of the voxels): far views are
@@ -508,7 +536,7 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
       ooi_world.reserve(pts.size());
       for (const auto& p : pts) ooi_world.push_back(T_world_cam * p);
       const ViewPlan plan = plan_view(ooi_world, state.obstacles, p_world_roi, state.approach_dir_world, p_world_cam,
-                                      roi_radius, range, params);
+                                      roi_radius, range, params, state.p_world_shoulder ? &*state.p_world_shoulder : nullptr);
       // Hysteresis: a new target only when it is clearly better than the one being approached.
       if (plan.valid && (!state.plan.valid || plan.score_target > state.plan.score_target + 0.5 * params.search_margin ||
                          (state.plan.p_world_target - plan.p_world_target).norm() < 1e-9))

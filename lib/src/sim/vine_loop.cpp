@@ -409,9 +409,11 @@ VineRun::VineRun(const VineScene& scene, const VineLoopConfig& config, VineLoopO
       dist_(static_cast<std::size_t>(cycles_) + 1),
       theta_(dist_.size()) {
   if (config.full_truth) truth_cam_.emplace(scene, config.render);
-  if (config.controller == VineController::persistent)
+  if (config.controller == VineController::persistent) {
     persistent_.emplace(config.persistent, lp_.control.d_c, p_world_roi_, scene.roi_radius, config.ooi_range_m,
                         config.render.intrinsics, config.every);
+    persistent_->set_shoulder(config.T_world_base * arm_.joint_frames(q0_)[1].translation());  // joint 2 on joint 1's axis
+  }
   if (config.controller == VineController::move_to_see) mts_cam_.emplace(scene, camera_params(config));
   pp_.every = 1;  // the loop hands the pipeline the undersampled frame (and times the undersampling)
   pp_.ooi_range_m = config.ooi_range_m;

@@ -36,6 +36,7 @@
 #include <string>
 #include <tuple>
 #include <unordered_map>
+#include <optional>
 #include <vector>
 
 #include "unveil/control/types.hpp"
@@ -99,6 +100,19 @@ struct PersistentParams {
   double search_margin = 0.1;      ///< a candidate must see this share of the voxels more than the current view
   double search_speed = 0.2;       ///< top speed towards the chosen view [m/s]
   double search_gain = 2.0;        ///< [1/s] towards the chosen view
+  /// Candidates on a level arc instead of the rings: at search_band_elevation above the ROI
+  /// centre's height (world z is up), at azimuths (about world z) from search_band_min_azimuth to
+  /// search_max_angle either side of the approach, every search_band_step. The stalk hangs from
+  /// a level cane with wires along it: from the ROI centre's height the camera looks up at the
+  /// stalk and the wires' shadows fall into the cane, and from around the row it looks along them.
+  bool search_band = false;
+  double search_band_elevation = 0.0;    ///< [rad] of the arc above the ROI centre's height
+  double search_band_min_azimuth = 0.0;  ///< [rad] nearest candidate azimuth from the approach
+  double search_band_step = 0.1;         ///< [rad] between candidate azimuths
+  /// Candidates farther than this from the arm's shoulder (PersistentState::p_world_shoulder,
+  /// when the caller sets it) are not candidates: the arm would reach them with its elbow
+  /// straight (0: no such test) [m].
+  double search_reach = 0.0;
 
   /// Empty when usable; else "<field> = <value>: must be ...".
   std::string validate() const;
@@ -274,7 +288,7 @@ struct ViewPlan {
 /// Views nearer than `clearance` to an occupied voxel are not candidates.
 ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen::Vector3d& p_world_roi,
                    const Eigen::Vector3d& approach_dir_world, const Eigen::Vector3d& p_world_cam, double roi_radius,
-                   double range, const PersistentParams& params);
+                   double range, const PersistentParams& params, const Eigen::Vector3d* p_world_shoulder = nullptr);
 
 /// One frame of the persistent-unveil controller: v_c2 of additions 1-4 from the frame's
 /// classified points and the camera pose at capture.
@@ -306,6 +320,9 @@ struct PersistentState {
   PatienceState patience;
   Eigen::Vector3d approach_dir_world = Eigen::Vector3d::Zero();  ///< set at the first detection
   ViewPlan plan;  ///< the search's current target
+  /// The arm's shoulder (the centre of joint 2's travel) in the world frame, for search_reach;
+  /// unset: no reach test.
+  std::optional<Eigen::Vector3d> p_world_shoulder;
 };
 /// `roi_radius` and `range` (the OOI detection range) are the scene's.
 PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_cam, const Eigen::Isometry3d& T_world_cam,

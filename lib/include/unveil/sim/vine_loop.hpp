@@ -135,6 +135,8 @@ class PersistentFrames {
   /// capture, and the frame number.
   PersistentStep step(const PipelineResult& pipeline, const Cloud& frame, const Eigen::Isometry3d& T_world_cam, double t,
                       long frame_index);
+  /// The arm's shoulder in the world frame (the search's reach test).
+  void set_shoulder(const Eigen::Vector3d& p_world_shoulder) { state_.p_world_shoulder = p_world_shoulder; }
 
  private:
   PersistentParams params_;
