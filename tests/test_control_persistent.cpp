@@ -9,6 +9,7 @@
 #include "unveil/io/config.hpp"
 #include "unveil/robot/two_rate_loop.hpp"
 #include "unveil/robot/ur5e.hpp"
+#include "support.hpp"
 
 using unveil::DepthView;
 using unveil::OoiMemory;
@@ -456,4 +457,21 @@ TEST_CASE("the search's level arc and reach test choose only the candidates they
   CHECK(q.search_band_min_azimuth == 0.5);
   CHECK(q.search_band_step == 0.2);
   CHECK(q.search_reach == 0.7);
+}
+
+TEST_CASE("the shipped arc configuration reads, validates and differs from the defaults where it says", "[control][persistent]") {
+  unveil::ControlParams cp;
+  PersistentParams p;
+  unveil::apply_control_yaml(test::source_path("data/config/persistent-arc.yaml"), cp, nullptr, &p);
+  CHECK(p.validate().empty());
+  CHECK(p.hold_by_area);
+  CHECK(p.search_band);
+  CHECK(p.search_band_min_azimuth == 0.0);
+  CHECK(p.search_max_angle == 1.45);
+  CHECK(p.search_reach == 0.7);
+  CHECK(p.search_speed == 0.3);
+  const PersistentParams d;
+  CHECK_FALSE(d.search_band);
+  CHECK(d.search_reach == 0.0);
+  CHECK(p.search_speed != d.search_speed);
 }
