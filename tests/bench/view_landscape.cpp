@@ -11,11 +11,13 @@
 // centre (default 0.37 m: r - search_radius), TIME the scene time of the wind (default 8 s);
 // `no-wires` takes the trellis wires out of the scenes.
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
-#include <cstdlib>
 #include <exception>
+#include <stdexcept>
 #include <string>
 
 #include "unveil/render/realsense.hpp"

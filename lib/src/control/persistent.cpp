@@ -425,14 +425,10 @@ ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen:
   ViewPlan plan;
   if (ooi_world.empty() || !(approach_dir_world.norm() > 0.0)) return plan;
   const Points targets = targets_of(ooi_world, params.search_extend, params.memory_voxel);
-  plan.score_current = visible_share(targets, map, p_world_cam, p_world_roi, range, params);
   const Eigen::Vector3d a0 = approach_dir_world.normalized();
-  Eigen::Vector3d e1 = a0.cross(Eigen::Vector3d::UnitZ());
-  if (e1.norm() < 1e-6) e1 = a0.cross(Eigen::Vector3d::UnitX());
-  e1.normalize();
-  const Eigen::Vector3d e2 = a0.cross(e1);
   const double rad = roi_radius - params.search_radius;
   std::vector<Eigen::Vector3d> dirs;  // candidate directions from the ROI centre
+  bool current_competes = true;
   if (params.search_band) {
     const double az0 = std::atan2(a0.y(), a0.x()), el = params.search_band_elevation;
     for (double az = params.search_band_min_azimuth; az <= params.search_max_angle + 1e-9; az += params.search_band_step)
@@ -441,13 +437,17 @@ ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen:
         const double a = az0 + side * az;
         dirs.emplace_back(std::cos(el) * std::cos(a), std::cos(el) * std::sin(a), std::sin(el));
       }
-    // In the band's mode the current view competes only when it is on the arc.
+    // In the band's mode the current view competes only when it is on the arc (within 0.1 rad).
+    constexpr double kOnArc = 0.1;
     const Eigen::Vector3d c = (p_world_cam - p_world_roi).normalized();
     const double az_c = std::abs(std::remainder(std::atan2(c.y(), c.x()) - az0, 2.0 * kPi));
-    const bool on_arc = std::abs(std::asin(std::clamp(c.z(), -1.0, 1.0)) - el) < 0.1 &&
-                        az_c >= params.search_band_min_azimuth - 0.1 && az_c <= params.search_max_angle + 0.1;
-    if (!on_arc) plan.score_current = 0.0;
+    current_competes = std::abs(std::asin(std::clamp(c.z(), -1.0, 1.0)) - el) < kOnArc &&
+                       az_c >= params.search_band_min_azimuth - kOnArc && az_c <= params.search_max_angle + kOnArc;
   } else {
+    Eigen::Vector3d e1 = a0.cross(Eigen::Vector3d::UnitZ());
+    if (e1.norm() < 1e-6) e1 = a0.cross(Eigen::Vector3d::UnitX());
+    e1.normalize();
+    const Eigen::Vector3d e2 = a0.cross(e1);
     for (int ring = 0; ring <= params.search_rings; ++ring) {
       const double alpha = params.search_max_angle * ring / params.search_rings;
       const int around = ring == 0 ? 1 : 8;
@@ -457,23 +457,22 @@ ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen:
       }
     }
   }
+  plan.score_current = current_competes ? visible_share(targets, map, p_world_cam, p_world_roi, range, params) : 0.0;
   double best = -std::numeric_limits<double>::infinity();
-  {
-    for (const Eigen::Vector3d& d : dirs) {
-      const Eigen::Vector3d eye = p_world_roi + rad * d;
-      if (std::isfinite(map.nearest(eye, params.clearance))) continue;  // too near a leaf
-      if (p_world_shoulder && params.search_reach > 0.0 && (eye - *p_world_shoulder).norm() > params.search_reach) continue;
-      ++plan.candidates;
-      const double score = visible_share(targets, map, eye, p_world_roi, range, params);
-      // Prefer the nearer of two views (10 cm of travel cost 5 % of the voxels): far views are
-      // scored against obstacles seen from here only, and are the likelier to disappoint.
-      const double value = score - 0.5 * (eye - p_world_cam).norm();
-      if (value > best) {
-        best = value;
-        plan.valid = true;
-        plan.p_world_target = eye;
-        plan.score_target = score;
-      }
+  for (const Eigen::Vector3d& d : dirs) {
+    const Eigen::Vector3d eye = p_world_roi + rad * d;
+    if (std::isfinite(map.nearest(eye, params.clearance))) continue;  // too near a leaf
+    if (p_world_shoulder && params.search_reach > 0.0 && (eye - *p_world_shoulder).norm() > params.search_reach) continue;
+    ++plan.candidates;
+    const double score = visible_share(targets, map, eye, p_world_roi, range, params);
+    // Prefer the nearer of two views (10 cm of travel cost 5 % of the voxels): far views are
+    // scored against obstacles seen from here only, and are the likelier to disappoint.
+    const double value = score - 0.5 * (eye - p_world_cam).norm();
+    if (value > best) {
+      best = value;
+      plan.valid = true;
+      plan.p_world_target = eye;
+      plan.score_target = score;
     }
   }
   return plan;

@@ -33,10 +33,10 @@
 #include <cstddef>
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <tuple>
 #include <unordered_map>
-#include <optional>
 #include <vector>
 
 #include "unveil/control/types.hpp"
