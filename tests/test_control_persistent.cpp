@@ -311,6 +311,15 @@ TEST_CASE("the free roll about the optical axis acts only near a joint limit, an
   const auto sc = c.step(), sd = d.step();
   CHECK(sc.v_c1 == sa.v_c1);
   CHECK(sd.v_c1 == sb.v_c1);
+  // The soft roll: the roll less the dead zone, with its sign, and still zero below it.
+  unveil::TwoRateLoopParams soft_under = dz_under, soft_over = dz_over;
+  soft_under.limit_avoid_soft = soft_over.limit_avoid_soft = true;
+  unveil::TwoRateLoop e(arm, soft_under, q, roi_ahead(q)), f(arm, soft_over, q, roi_ahead(q));
+  const auto se = e.step(), sf = f.step();
+  CHECK(se.v_c1(5) == Approx(sb.v_c1(5) - std::copysign(dz_under.limit_avoid_dead_zone, sb.v_c1(5))).margin(1e-12));
+  CHECK(std::abs(se.v_c1(5)) == Approx(0.01 * roll).epsilon(1e-6));
+  CHECK(se.v_c1.head<5>() == sa.v_c1.head<5>());
+  CHECK(sf.v_c1 == sa.v_c1);
   unveil::TwoRateLoopParams bad = on;
   bad.limit_avoid_dead_zone = -0.1;
   CHECK(bad.validate().find("limit_avoid_dead_zone") != std::string::npos);
@@ -470,8 +479,15 @@ TEST_CASE("the shipped arc configuration reads, validates and differs from the d
   CHECK(p.search_max_angle == 1.45);
   CHECK(p.search_reach == 0.7);
   CHECK(p.search_speed == 0.3);
+  CHECK(p.singular_threshold == 0.02);
+  CHECK(p.limit_avoid_soft);
   const PersistentParams d;
   CHECK_FALSE(d.search_band);
   CHECK(d.search_reach == 0.0);
   CHECK(p.search_speed != d.search_speed);
+  CHECK(d.singular_threshold == unveil::StepperParams{}.singular_threshold);
+  CHECK_FALSE(d.limit_avoid_soft);
+  PersistentParams bad;
+  bad.singular_threshold = 0.0;
+  CHECK(bad.validate().find("singular_threshold") != std::string::npos);
 }

@@ -8,6 +8,7 @@
 #include "support.hpp"
 #include "unveil/control/unveil.hpp"
 #include "unveil/core/error.hpp"
+#include "unveil/io/config.hpp"
 #include "unveil/io/pcd.hpp"
 #include "unveil/sim/vine_loop.hpp"
 
@@ -143,11 +144,16 @@ TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the liv
   cfg.controller = VineController::persistent;
   cfg.latency_s = 0.05;
   cfg.full_truth = false;
+  // The shipped arc configuration; its search's reach test takes the shoulder, given as the live loop gives it.
+  ControlParams unused;
+  apply_control_yaml(test::source_path("data/config/persistent-arc.yaml"), unused, nullptr, &cfg.persistent);
+  REQUIRE(cfg.persistent.search_reach > 0.0);
   const VineScene scene = default_scene();
   (void)run_vine_loop(scene, cfg, &live);
   REQUIRE(live.frames.size() > 50);
   PersistentFrames replay(cfg.persistent, cfg.loop.control.d_c, scene.roi_center_world(), scene.roi_radius, cfg.ooi_range_m,
                           cfg.render.intrinsics, cfg.every);
+  replay.set_shoulder(arm_shoulder_world(cfg.T_world_base));
   std::size_t moving = 0, remembered = 0;
   for (const auto& f : live.frames) {
     const PersistentStep ps = replay.step(f.pipeline, f.frame, f.T_world_cam, f.t, f.index);
@@ -220,4 +226,35 @@ TEST_CASE("vine loop: bad configuration is reported by field", "[vine]") {
   CHECK_THROWS_WITH(run_vine_loop(default_scene(), cfg), Catch::Contains("latency_s"));
   CHECK_THROWS_WITH(parse_v2_rate("fast"), Catch::Contains("paper or every-cycle"));
   CHECK_THROWS_WITH(parse_vine_controller("x"), Catch::Contains("reach-only"));
+}
+
+TEST_CASE("vine loop: persistent-unveil's damped inverse threshold frees a camera stalled at the wrist singularity",
+          "[vine]") {
+  // Seed 2037: the camera reaches the ROI looking nearly along joint 2's axis (q5 near 0). With the
+  // stepper's threshold of 0.04 the damping takes the motion along the optical axis, and the
+  // camera stays outside the ROI boundary; with 0.02 it reaches the boundary and settles.
+  const VineScene scene = random_scene(2037);
+  VineLoopConfig cfg;
+  cfg.duration_s = 6.0;
+  cfg.controller = VineController::persistent;
+  cfg.latency_s = 0.05;
+  const VineSummary stalled = run_vine_loop(scene, cfg);
+  cfg.persistent.singular_threshold = 0.02;
+  const VineSummary freed = run_vine_loop(scene, cfg);
+  CHECK(stalled.final_distance_m > scene.roi_radius + 0.02);
+  CHECK(freed.final_distance_m <= scene.roi_radius + 0.005);
+  CHECK(freed.final_distance_m >= scene.roi_radius - 0.1);
+  CHECK(freed.time_settle_s >= 0.0);
+  CHECK(freed.singular_cycles < stalled.singular_cycles);
+  CHECK(stalled.limits_ok);
+  CHECK(freed.limits_ok);
+  // The paper's law keeps the stepper's own threshold whatever the persistent section says.
+  cfg.controller = VineController::paper;
+  cfg.duration_s = 2.0;
+  const VineSummary paper_set = run_vine_loop(scene, cfg);
+  cfg.persistent = PersistentParams{};
+  const VineSummary paper = run_vine_loop(scene, cfg);
+  CHECK(paper_set.final_distance_m == paper.final_distance_m);
+  CHECK(paper_set.singular_cycles == paper.singular_cycles);
+  CHECK(paper_set.q_final == paper.q_final);
 }

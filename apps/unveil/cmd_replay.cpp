@@ -214,6 +214,7 @@ int run_persistent(const Options& o, const sim::Recording& rec, const sim::VineP
   const sim::Intrinsics full;  // the D435 of the vine loop (render/realsense.hpp)
   sim::PersistentFrames ctl(params, rec.setup.control.d_c, rec.setup.roi_center_world, rec.setup.control.roi_radius,
                             rec.setup.ooi_range_m, full, rec.setup.every);
+  ctl.set_shoulder(sim::arm_shoulder_world(rec.setup.T_world_base));  // the search's reach test, as live
   std::vector<const sim::FrameRow*> all = shard_frames(rec, 1, 1);
   const auto [first, last] = unveil::shard_range(all.size(), shard_i, shard_k);
   const ReplayLineKeys line_keys(rec);

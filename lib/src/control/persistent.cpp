@@ -26,6 +26,8 @@ std::string PersistentParams::validate() const {
   if (!(std::isfinite(limit_avoid_gain) && limit_avoid_gain >= 0.0)) return invalid_field("limit_avoid_gain", limit_avoid_gain, "finite and >= 0");
   if (!(std::isfinite(limit_avoid_dead_zone) && limit_avoid_dead_zone >= 0.0))
     return invalid_field("limit_avoid_dead_zone", limit_avoid_dead_zone, "finite and >= 0");
+  if (!(singular_threshold >= 1e-4 && singular_threshold <= 1.0))
+    return invalid_field("singular_threshold", singular_threshold, "in [1e-4, 1]");
   if (!pos(clearance)) return invalid_field("clearance", clearance, "finite and positive");
   if (!(std::isfinite(clearance_zone) && clearance_zone > clearance))
     return invalid_field("clearance_zone", clearance_zone, "finite and greater than clearance");

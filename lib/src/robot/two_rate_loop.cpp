@@ -83,7 +83,8 @@ double TwoRateLoop::limit_avoid_roll() const {
   }
   const double w = -params_.limit_avoid_gain * g;
   if (std::abs(w) < params_.limit_avoid_dead_zone) return 0.0;
-  return std::max(-1.0, std::min(1.0, w));
+  const double applied = params_.limit_avoid_soft ? w - std::copysign(params_.limit_avoid_dead_zone, w) : w;
+  return std::max(-1.0, std::min(1.0, applied));
 }
 
 LoopStep TwoRateLoop::step(double t) {

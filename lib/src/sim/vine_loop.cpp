@@ -245,6 +245,10 @@ DepthView depth_view(const Cloud& frame, const Intrinsics& full, int every) {
 }
 }  // namespace
 
+Eigen::Vector3d arm_shoulder_world(const Eigen::Isometry3d& T_world_base) {
+  return T_world_base * Ur5e().joint_frames(JointVector::Zero())[1].translation();
+}
+
 PersistentFrames::PersistentFrames(const PersistentParams& params, double d_c, const Eigen::Vector3d& p_world_roi,
                                    double roi_radius, double ooi_range_m, const Intrinsics& full, int every)
     : params_(params),
@@ -372,6 +376,9 @@ TwoRateLoopParams VineRun::loop_params(const VineScene& scene, const VineLoopCon
     lp.upright_gain = pers.upright_gain;
     lp.limit_avoid_gain = pers.limit_avoid_gain;
     lp.limit_avoid_dead_zone = pers.limit_avoid_dead_zone;
+    lp.limit_avoid_soft = pers.limit_avoid_soft;
+    lp.stepper.singular_threshold = pers.singular_threshold;
+    lp.stepper.damping_max = pers.singular_threshold;
   }
   return lp;
 }
@@ -412,7 +419,7 @@ VineRun::VineRun(const VineScene& scene, const VineLoopConfig& config, VineLoopO
   if (config.controller == VineController::persistent) {
     persistent_.emplace(config.persistent, lp_.control.d_c, p_world_roi_, scene.roi_radius, config.ooi_range_m,
                         config.render.intrinsics, config.every);
-    persistent_->set_shoulder(config.T_world_base * arm_.joint_frames(q0_)[1].translation());  // joint 2 on joint 1's axis
+    persistent_->set_shoulder(arm_shoulder_world(config.T_world_base));
   }
   if (config.controller == VineController::move_to_see) mts_cam_.emplace(scene, camera_params(config));
   pp_.every = 1;  // the loop hands the pipeline the undersampled frame (and times the undersampling)

@@ -67,6 +67,16 @@ struct PersistentParams {
   double upright_gain = 0.0;       ///< [1/s] of the roll that keeps the image upright (0: off)
   double limit_avoid_gain = 1.0;   ///< gain of the roll that keeps the joints from their limits (0: off)
   double limit_avoid_dead_zone = 0.2;  ///< a joint-limit roll below this is not applied [rad/s]
+  /// The joint-limit roll above the dead zone less the dead zone, continuous (false: the roll
+  /// itself once it reaches the dead zone; TwoRateLoopParams::limit_avoid_soft).
+  bool limit_avoid_soft = false;
+  /// The arm's damped inverse for this controller: the smallest singular value of J_cam below
+  /// which the damping grows, and the damping reached at a singularity (StepperParams'
+  /// singular_threshold and damping_max; the paper's law keeps the stepper's 0.04). Seen from the
+  /// approach side of the ROI, the camera looks nearly along joint 2's axis, the UR5e's wrist
+  /// singularity (q5 = 0 or pi): there 0.04 damps the camera's motion along its optical axis to a
+  /// stall, off the ROI boundary, or to a crawl.
+  double singular_threshold = 0.04;
   double clearance = 0.06;         ///< no obstacle point nearer than this [m]
   double clearance_zone = 0.12;    ///< obstacle points nearer than this push the camera away [m]
   double clearance_speed = 0.15;   ///< push at the clearance distance [m/s]

@@ -57,6 +57,10 @@ struct TwoRateLoopParams {
   /// A joint-limit roll below this is not applied [rad/s]: the descent of H slows as it nears
   /// its minimum, and a roll of a few hundredths of a rad/s would keep a holding camera turning.
   double limit_avoid_dead_zone = 0.0;
+  /// With true, the roll applied is sign(w) (|w| - dead zone), continuous, instead of w itself
+  /// once |w| reaches the dead zone: a roll that hovers at the dead zone then fades, where the
+  /// hard cut turns the camera at the dead zone's speed in bursts as other motion moves a joint.
+  bool limit_avoid_soft = false;
 
   /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;

@@ -121,6 +121,10 @@ using unveil::vine_control_params;
 using unveil::vine_loop_params;
 
 
+/// The arm's shoulder in the world (joint 2's origin, on joint 1's axis, whatever q1): what
+/// PersistentFrames::set_shoulder takes, in the live loop and in `unveil replay`.
+Eigen::Vector3d arm_shoulder_world(const Eigen::Isometry3d& T_world_base);
+
 /// The persistent-unveil controller frame by frame, as the live loop runs it (and `unveil replay
 /// --controller persistent-unveil` on a recording): its state (the OOI memory, the obstacle map,
 /// the patience and the search) is built from the frames before, in capture order.
