@@ -75,3 +75,9 @@ target_link_libraries(replay_read PRIVATE unveil::unveil PkgConfig::ZSTD PkgConf
 add_executable(view_landscape bench/view_landscape.cpp)
 unveil_set_options(view_landscape)
 target_link_libraries(view_landscape PRIVATE unveil::unveil)
+
+# The best view on the ROI boundary that the arm reaches, per random vine scene
+# (docs/controller.md): measures, not a test.
+add_executable(boundary_ceiling bench/boundary_ceiling.cpp)
+unveil_set_options(boundary_ceiling)
+target_link_libraries(boundary_ceiling PRIVATE unveil::unveil)
