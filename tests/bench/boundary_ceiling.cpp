@@ -10,7 +10,8 @@
 //
 // prints one CSV line per scene: the best fraction over all the views, at elevation 0 only, within
 // 0.7 m of the arm's shoulder (the arc file's search_reach), both, and the number of reachable
-// views of >= 0.9; then the number of scenes whose best is >= 0.9 in each of the four. TIME is the
+// views of >= 0.9, and the best view's azimuth from the approach and elevation [rad]; then the
+// number of scenes whose best is >= 0.9 in each of the four. TIME is the
 // scene time of the wind (default 10 s, the vine bench's end).
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -32,6 +33,7 @@ using namespace unveil;
 
 struct Best {
   double all = 0.0, level = 0.0, near = 0.0, level_near = 0.0;
+  double azimuth = 0.0, elevation = 0.0;  ///< of the best view [rad]
   int views_ge_09 = 0;
 };
 
@@ -65,7 +67,11 @@ Best scene_best(const sim::VineScene& scene, const sim::VineLoopConfig& cfg, dou
         }
         const bool near = (eye - shoulder).norm() <= 0.7;
         b.views_ge_09 += f >= 0.9 ? 1 : 0;
-        b.all = std::max(b.all, f);
+        if (f > b.all) {
+          b.all = f;
+          b.azimuth = az;
+          b.elevation = el;
+        }
         if (el == 0.0) b.level = std::max(b.level, f);
         if (near) b.near = std::max(b.near, f);
         if (near && el == 0.0) b.level_near = std::max(b.level_near, f);
@@ -85,10 +91,11 @@ int main(int argc, char** argv) {
     if (first < 0 || n < 1) throw std::invalid_argument("FIRST >= 0 and N >= 1");
     const sim::VineLoopConfig cfg = sim::VineBenchParams{}.loop_config();
     int all = 0, level = 0, near = 0, level_near = 0;
-    std::printf("seed,best,best_level,best_near,best_level_near,views_ge_0.9\n");
+    std::printf("seed,best,best_level,best_near,best_level_near,views_ge_0.9,best_azimuth,best_elevation\n");
     for (long long s = first; s < first + n; ++s) {
       const Best b = scene_best(sim::random_scene(static_cast<std::uint64_t>(s)), cfg, time_s);
-      std::printf("%lld,%.3f,%.3f,%.3f,%.3f,%d\n", s, b.all, b.level, b.near, b.level_near, b.views_ge_09);
+      std::printf("%lld,%.3f,%.3f,%.3f,%.3f,%d,%.2f,%.2f\n", s, b.all, b.level, b.near, b.level_near, b.views_ge_09,
+                  b.azimuth, b.elevation);
       std::fflush(stdout);
       all += b.all >= 0.9, level += b.level >= 0.9, near += b.near >= 0.9, level_near += b.level_near >= 0.9;
     }
