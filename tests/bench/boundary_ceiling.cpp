@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <exception>
+#include <stdexcept>
 #include <string>
 
 #include "unveil/core/error.hpp"
@@ -30,6 +31,9 @@
 
 namespace {
 using namespace unveil;
+
+constexpr double kReach = 0.7;  ///< [m] from the shoulder: the arc file's search_reach
+const double kUnveiled = sim::VineBenchThresholds{}.unveiled_fraction;  ///< the bench's unveiled flag
 
 struct Best {
   double all = 0.0, level = 0.0, near = 0.0, level_near = 0.0;
@@ -65,8 +69,8 @@ Best scene_best(const sim::VineScene& scene, const sim::VineLoopConfig& cfg, dou
         } catch (const Error&) {
           continue;
         }
-        const bool near = (eye - shoulder).norm() <= 0.7;
-        b.views_ge_09 += f >= 0.9 ? 1 : 0;
+        const bool near = (eye - shoulder).norm() <= kReach;
+        b.views_ge_09 += f >= kUnveiled ? 1 : 0;
         if (f > b.all) {
           b.all = f;
           b.azimuth = az;
@@ -97,10 +101,10 @@ int main(int argc, char** argv) {
       std::printf("%lld,%.3f,%.3f,%.3f,%.3f,%d,%.2f,%.2f\n", s, b.all, b.level, b.near, b.level_near, b.views_ge_09,
                   b.azimuth, b.elevation);
       std::fflush(stdout);
-      all += b.all >= 0.9, level += b.level >= 0.9, near += b.near >= 0.9, level_near += b.level_near >= 0.9;
+      all += b.all >= kUnveiled, level += b.level >= kUnveiled, near += b.near >= kUnveiled, level_near += b.level_near >= kUnveiled;
     }
-    std::printf("# scenes %lld: best >= 0.9 in %d, at elevation 0 in %d, within 0.7 m of the shoulder in %d, both in %d\n",
-                n, all, level, near, level_near);
+    std::printf("# scenes %lld: best >= %.1f in %d, at elevation 0 in %d, within %.1f m of the shoulder in %d, both in %d\n",
+                n, kUnveiled, all, level, kReach, near, level_near);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "boundary_ceiling: %s\n", e.what());
     return 2;
