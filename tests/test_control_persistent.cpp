@@ -491,3 +491,139 @@ TEST_CASE("the shipped arc configuration reads, validates and differs from the d
   bad.singular_threshold = 0.0;
   CHECK(bad.validate().find("singular_threshold") != std::string::npos);
 }
+
+namespace {
+// A camera at p_world looking at `target`, world z up (the image's x axis level).
+Eigen::Isometry3d looking_at(const V3& p_world, const V3& target) {
+  const V3 z = (target - p_world).normalized();
+  const V3 x = z.cross(V3::UnitZ()).normalized();
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear().col(0) = x;
+  T.linear().col(1) = z.cross(x);
+  T.linear().col(2) = z;
+  T.translation() = p_world;
+  return T;
+}
+// Runs the sweep frame by frame at 15 fps from the front of the ROI, the camera moved by v_c2
+// and kept aimed at the ROI centre (eq. (3)'s centring); `margin(az)` is the joint margin the
+// caller reports at azimuth az (none when it returns a negative number). Returns the camera
+// positions, one per frame.
+std::vector<V3> run_sweep(const PersistentParams& p, const V3& shoulder, double (*margin)(double), int frames,
+                          std::vector<bool>* searching = nullptr) {
+  const V3 roi(0.0, 0.0, 1.0);
+  Points stalk_world;
+  for (int k = 0; k <= 15; ++k) stalk_world.emplace_back(0.0, 0.0, 1.10 - 0.004 * k);
+  unveil::PersistentState st(p);
+  st.p_world_shoulder = shoulder;
+  V3 cam = roi + V3(0.0, -0.4, 0.0);
+  std::vector<V3> path;
+  const double dt = 1.0 / 15.0;
+  for (int f = 0; f < frames; ++f) {
+    const Eigen::Isometry3d T = looking_at(cam, roi);
+    Points ooi;
+    for (const V3& s : stalk_world) ooi.push_back(T.inverse() * s);
+    const V3 c = cam - roi;
+    const double az = std::remainder(std::atan2(c.y(), c.x()) + M_PI / 2.0, 2.0 * M_PI);
+    const double m = margin(az);
+    if (m >= 0.0) st.joint_margin = m; else st.joint_margin.reset();
+    const auto s = unveil::persistent_v_c2(ooi, {}, T, roi, 0.4, 0.5, f * dt, f, nullptr, 1e-3, 1e5, p, st);
+    if (searching) searching->push_back(s.searching);
+    CHECK(s.v_c2.head<3>().norm() <= p.search_speed + 1e-12);
+    cam += T.linear() * s.v_c2.head<3>() * dt;
+    path.push_back(cam);
+  }
+  return path;
+}
+double no_margin(double) { return -1.0; }
+double margin_falling(double az) { return 0.5 - 0.5 * az; }  // 0.1 at az = 0.8
+}  // namespace
+
+TEST_CASE("the sweep travels the arc to the end the arm reaches farther, or until a joint nears its limit",
+          "[control][persistent]") {
+  // Arc points 0.37 m from the ROI centre (0, 0, 1) at azimuth az from the approach (-y) are
+  // (0.37 sin az, -0.37 cos az, 1); from a shoulder at (1, 0, 1) they are sqrt(1.137 - 0.74 sin az)
+  // away: within a reach of 1.07 m every one on the +x side (az > 0), none on the -x side.
+  PersistentParams p;
+  p.search_band = true;
+  p.search_max_angle = 1.45;
+  p.search_reach = 1.07;
+  p.search_speed = 0.3;
+  p.search_sweep = true;
+  p.patience = false;  // the sweep alone
+  REQUIRE(p.validate().empty());
+  const V3 roi(0.0, 0.0, 1.0), shoulder(1.0, 0.0, 1.0);
+  auto azimuth = [&](const V3& cam) {
+    const V3 c = cam - roi;
+    return std::remainder(std::atan2(c.y(), c.x()) + M_PI / 2.0, 2.0 * M_PI);
+  };
+  std::vector<bool> searching;
+  const std::vector<V3> path = run_sweep(p, shoulder, no_margin, 150, &searching);
+  // The end: the last azimuth of the steps of 0.1 rad up to 1.45, 1.4 rad, on the +x side.
+  CHECK(azimuth(path.back()) == Approx(1.4).margin(0.05));
+  double az_prev = azimuth(path.front()), r_min = 1.0, r_max = 0.0, dz = 0.0;
+  bool monotonic = true;
+  for (const V3& c : path) {
+    monotonic = monotonic && azimuth(c) >= az_prev - 1e-9;
+    az_prev = azimuth(c);
+    r_min = std::min(r_min, (c - roi).norm());
+    r_max = std::max(r_max, (c - roi).norm());
+    dz = std::max(dz, std::abs(c.z() - roi.z()));
+  }
+  CHECK(monotonic);
+  // Inside the on-boundary band [r - 0.1 m, r + 5 mm]: it heads for arc points 0.45 rad ahead,
+  // on chords that dip below the arc's radius (0.37 m) to 0.37 cos(0.225) = 0.361 m and less.
+  CHECK(r_min > 0.30);
+  CHECK(r_min < 0.37);
+  CHECK(r_max < 0.405);
+  CHECK(dz < 0.005);    // the arc is level
+  // It has stopped sweeping at the end: the last frames do not search.
+  REQUIRE(searching.size() == 150);
+  CHECK(searching.front());
+  CHECK_FALSE(searching.back());
+
+  // The joint margin the caller reports falls below search_sweep_margin (0.1) at az = 0.8: the
+  // sweep ends there.
+  const std::vector<V3> cut = run_sweep(p, shoulder, margin_falling, 150);
+  CHECK(azimuth(cut.back()) > 0.75);
+  CHECK(azimuth(cut.back()) < 0.9);
+
+  // The shoulder on the -x side: the sweep goes the other way.
+  const std::vector<V3> other = run_sweep(p, V3(-1.0, 0.0, 1.0), no_margin, 150);
+  CHECK(azimuth(other.back()) == Approx(-1.4).margin(0.05));
+
+  // The sweep needs the arc, and the YAML keys are read.
+  PersistentParams bad = p;
+  bad.search_band = false;
+  CHECK(bad.validate().find("search_sweep") != std::string::npos);
+  bad = p;
+  bad.search_sweep_margin = -0.1;
+  CHECK(bad.validate().find("search_sweep_margin") != std::string::npos);
+  unveil::ControlParams cp;
+  PersistentParams q;
+  unveil::apply_control_yaml_text("persistent: {search_band: true, search_sweep: true, search_sweep_margin: 0.2}\n", "c.yaml",
+                                  cp, nullptr, &q);
+  CHECK(q.search_sweep);
+  CHECK(q.search_sweep_margin == 0.2);
+  CHECK(q.validate().empty());
+}
+
+TEST_CASE("the shipped sweep configuration is the arc file with the sweep on", "[control][persistent]") {
+  unveil::ControlParams cp, cp2;
+  PersistentParams arc, sweep;
+  unveil::apply_control_yaml(test::source_path("data/config/persistent-arc.yaml"), cp, nullptr, &arc);
+  unveil::apply_control_yaml(test::source_path("data/config/persistent-sweep.yaml"), cp2, nullptr, &sweep);
+  CHECK(sweep.validate().empty());
+  CHECK(sweep.search_sweep);
+  CHECK_FALSE(arc.search_sweep);
+  CHECK(sweep.search_sweep_margin == 0.1);
+  // The fields the arc file sets, as there.
+  sweep.search_sweep = arc.search_sweep;
+  sweep.search_sweep_margin = arc.search_sweep_margin;
+  CHECK(sweep.hold_by_area == arc.hold_by_area);
+  CHECK(sweep.search_band == arc.search_band);
+  CHECK(sweep.search_max_angle == arc.search_max_angle);
+  CHECK(sweep.search_reach == arc.search_reach);
+  CHECK(sweep.search_speed == arc.search_speed);
+  CHECK(sweep.singular_threshold == arc.singular_threshold);
+  CHECK(sweep.limit_avoid_soft == arc.limit_avoid_soft);
+}

@@ -128,15 +128,18 @@ TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the liv
       Cloud frame;
       PipelineResult pipeline;
       Eigen::Isometry3d T_world_cam;
+      JointVector q;
       double t = 0.0;
       long index = 0;
       Twist v_c2;
       std::size_t memory = 0;
+      bool searching = false;
     };
     std::vector<F> frames;
     void on_frame(const FrameRecord& f) override {
       REQUIRE(f.persistent != nullptr);
-      frames.push_back(F{*f.frame, *f.pipeline, f.T_world_cam, f.t_capture, f.index, f.persistent->v_c2, f.persistent->memory_size});
+      frames.push_back(F{*f.frame, *f.pipeline, f.T_world_cam, f.q, f.t_capture, f.index, f.persistent->v_c2,
+                         f.persistent->memory_size, f.persistent->searching});
     }
   } live;
   VineLoopConfig cfg;
@@ -144,9 +147,12 @@ TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the liv
   cfg.controller = VineController::persistent;
   cfg.latency_s = 0.05;
   cfg.full_truth = false;
-  // The shipped arc configuration; its search's reach test takes the shoulder, given as the live loop gives it.
+  // The shipped arc and sweep configurations; the search's reach test takes the shoulder, and the
+  // sweep the joint margin at capture, given as the live loop gives them.
+  const std::string file = GENERATE(as<std::string>{}, "data/config/persistent-arc.yaml", "data/config/persistent-sweep.yaml");
+  INFO(file);
   ControlParams unused;
-  apply_control_yaml(test::source_path("data/config/persistent-arc.yaml"), unused, nullptr, &cfg.persistent);
+  apply_control_yaml(test::source_path(file), unused, nullptr, &cfg.persistent);
   REQUIRE(cfg.persistent.search_reach > 0.0);
   const VineScene scene = default_scene();
   (void)run_vine_loop(scene, cfg, &live);
@@ -154,17 +160,21 @@ TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the liv
   PersistentFrames replay(cfg.persistent, cfg.loop.control.d_c, scene.roi_center_world(), scene.roi_radius, cfg.ooi_range_m,
                           cfg.render.intrinsics, cfg.every);
   replay.set_shoulder(arm_shoulder_world(cfg.T_world_base));
-  std::size_t moving = 0, remembered = 0;
+  std::size_t moving = 0, remembered = 0, searching = 0;
   for (const auto& f : live.frames) {
+    replay.set_joint_margin(joint_limit_margin(f.q, cfg.loop.stepper));
     const PersistentStep ps = replay.step(f.pipeline, f.frame, f.T_world_cam, f.t, f.index);
     INFO("frame " << f.index);
     CHECK(ps.v_c2 == f.v_c2);
     CHECK(ps.memory_size == f.memory);
+    CHECK(ps.searching == f.searching);
     moving += f.v_c2.norm() > 1e-3 ? 1 : 0;
     remembered = std::max(remembered, f.memory);
+    searching += f.searching ? 1 : 0;
   }
   CHECK(moving > 10);       // v_c2 is not zero throughout: the comparison means something
   CHECK(remembered > 20);   // nor is the memory empty
+  if (cfg.persistent.search_sweep) CHECK(searching > 10);  // nor the sweep idle
   // A controller that has not seen the frames before gives another v_c2 on the last one.
   PersistentFrames fresh(cfg.persistent, cfg.loop.control.d_c, scene.roi_center_world(), scene.roi_radius, cfg.ooi_range_m,
                          cfg.render.intrinsics, cfg.every);
@@ -257,4 +267,14 @@ TEST_CASE("vine loop: persistent-unveil's damped inverse threshold frees a camer
   CHECK(paper_set.final_distance_m == paper.final_distance_m);
   CHECK(paper_set.singular_cycles == paper.singular_cycles);
   CHECK(paper_set.q_final == paper.q_final);
+}
+
+TEST_CASE("vine loop: the joint-limit margin is the nearest joint's distance from its limit", "[vine]") {
+  const StepperParams sp;
+  JointVector q = JointVector::Zero();
+  CHECK(joint_limit_margin(q, sp) == Approx(kPi));  // the elbow's range is +-pi, the others' +-2 pi
+  q(3) = 2.0 * kPi - 0.3;                             // wrist 1 0.3 rad below its limit
+  CHECK(joint_limit_margin(q, sp) == Approx(0.3));
+  q(0) = -2.0 * kPi + 0.1;                            // the base 0.1 rad above its lower limit
+  CHECK(joint_limit_margin(q, sp) == Approx(0.1));
 }

@@ -223,6 +223,9 @@ int run_persistent(const Options& o, const sim::Recording& rec, const sim::VineP
     const sim::FrameRow& f = *all[k];
     try {
       const LoadedFrame lf = load_frame(o, rec, pp, f);
+      // The sweep's joint margin, as live: the joints logged at the capture, the stepper's limits.
+      if (const std::optional<JointVector> q = sim::joints_at(rec.joints, f.t_capture))
+        ctl.set_joint_margin(sim::joint_limit_margin(*q, StepperParams{}));
       const PersistentStep ps = ctl.step(lf.pipeline, lf.pcd.cloud, lf.T_world_cam, f.t_capture, f.index);
       if (k < first) continue;  // the frames before the shard build the memory only
       nlohmann::json j = frame_line(rec, line_keys, f, lf, ps.v_c2);

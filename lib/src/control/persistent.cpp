@@ -52,6 +52,9 @@ std::string PersistentParams::validate() const {
   if (!(std::isfinite(search_margin) && search_margin >= 0.0)) return invalid_field("search_margin", search_margin, "finite and >= 0");
   if (!pos(search_speed)) return invalid_field("search_speed", search_speed, "finite and positive");
   if (!pos(search_gain)) return invalid_field("search_gain", search_gain, "finite and positive");
+  if (!(std::isfinite(search_sweep_margin) && search_sweep_margin >= 0.0))
+    return invalid_field("search_sweep_margin", search_sweep_margin, "finite and >= 0");
+  if (search_sweep && !(search && search_band)) return "search_sweep = true: needs search and search_band true";
   return {};
 }
 
@@ -480,6 +483,44 @@ ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen:
   return plan;
 }
 
+// The sweep of search_sweep: the level arc of search_band, as signed azimuths from the approach.
+namespace {
+constexpr double kSweepLead = 0.45;  ///< [rad] ahead of the camera on the arc: search_gain at the lead ~ 0.3 m/s
+constexpr double kSweepArrive = 0.05;  ///< [rad] from the sweep's end that ends it
+
+struct Arc {
+  Eigen::Vector3d centre;
+  double radius, az0, elevation;
+  Eigen::Vector3d at(double az) const {
+    const double a = az0 + az;
+    return centre + radius * Eigen::Vector3d(std::cos(elevation) * std::cos(a), std::cos(elevation) * std::sin(a),
+                                             std::sin(elevation));
+  }
+  double azimuth_of(const Eigen::Vector3d& p_world) const {
+    const Eigen::Vector3d c = p_world - centre;
+    return std::remainder(std::atan2(c.y(), c.x()) - az0, 2.0 * kPi);
+  }
+};
+
+Arc arc_of(const Eigen::Vector3d& p_world_roi, const Eigen::Vector3d& approach_dir_world, double roi_radius,
+           const PersistentParams& params) {
+  const Eigen::Vector3d a0 = approach_dir_world.normalized();
+  return Arc{p_world_roi, roi_radius - params.search_radius, std::atan2(a0.y(), a0.x()), params.search_band_elevation};
+}
+
+// The farthest azimuth on one side (side = +1 or -1), in steps of search_band_step up to
+// search_max_angle, that the arc reaches without leaving search_reach of the shoulder.
+double sweep_end(const Arc& arc, double side, const PersistentParams& params, const Eigen::Vector3d* p_world_shoulder) {
+  double end = 0.0;
+  for (double az = params.search_band_step; az <= params.search_max_angle + 1e-9; az += params.search_band_step) {
+    if (p_world_shoulder && params.search_reach > 0.0 && (arc.at(side * az) - *p_world_shoulder).norm() > params.search_reach)
+      break;
+    end = side * az;
+  }
+  return end;
+}
+}  // namespace
+
 // ------------------------------------------------------------------------------------------------
 // One frame
 
@@ -532,7 +573,16 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
   if (params.search) {
     state.obstacles.add_frame(obstacles_cam, T_world_cam);
     const bool inside = p_cam_roi.norm() <= roi_radius + 0.01;  // on the ROI boundary or in it
-    if (inside && frame % 3 == 0) {
+    if (params.search_sweep) {
+      if (inside && !state.sweep.planned && state.approach_dir_world.norm() > 0.0) {
+        const Arc arc = arc_of(p_world_roi, state.approach_dir_world, roi_radius, params);
+        const Eigen::Vector3d* sh = state.p_world_shoulder ? &*state.p_world_shoulder : nullptr;
+        const double plus = sweep_end(arc, 1.0, params, sh), minus = sweep_end(arc, -1.0, params, sh);
+        state.sweep.planned = true;
+        state.sweep.end = std::abs(plus) > std::abs(minus) ? plus : minus;  // the side the arm reaches farther
+        state.sweep.start_margin = state.joint_margin.value_or(0.0);
+      }
+    } else if (inside && frame % 3 == 0) {
       Points ooi_world;
       ooi_world.reserve(pts.size());
       for (const auto& p : pts) ooi_world.push_back(T_world_cam * p);
@@ -549,12 +599,30 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
   out.plan = state.plan;
 
   Eigen::Vector3d v = Eigen::Vector3d::Zero();
+  bool radial = false;  // the motion keeps its radial part (the sweep holds the arc's radius)
   const Eigen::Matrix3d R_cam_world = T_world_cam.linear().transpose();
   const double to_target = state.plan.valid ? (state.plan.p_world_target - p_world_cam).norm() : 0.0;
   if (out.holding) {
     // Back to the best view, tangentially; eq. (3) and the stand-off keep the distance and aim.
     v = params.hold_gain * (R_cam_world * (state.patience.p_world_best - p_world_cam));
     if (v.norm() > params.search_speed) v *= params.search_speed / v.norm();
+  } else if (params.search_sweep && state.sweep.planned && !state.sweep.done) {
+    // Along the arc towards the sweep's end, kSweepLead ahead of the camera. It ends there, or
+    // where it has brought a joint near its limit (not where it began near one).
+    const Arc arc = arc_of(p_world_roi, state.approach_dir_world, roi_radius, params);
+    const double az = arc.azimuth_of(p_world_cam), to_end = state.sweep.end - az;
+    state.sweep.done = std::abs(to_end) < kSweepArrive ||
+                       (state.joint_margin && *state.joint_margin < params.search_sweep_margin &&
+                        *state.joint_margin < state.sweep.start_margin);
+    if (!state.sweep.done) {
+      out.searching = true;
+      radial = true;
+      const double step = std::copysign(std::min(kSweepLead, std::abs(to_end)), to_end);
+      v = params.search_gain * (R_cam_world * (arc.at(az + step) - p_world_cam));
+      if (v.norm() > params.search_speed) v *= params.search_speed / v.norm();
+    } else {
+      v = field_velocity(out.field, params);
+    }
   } else if (params.search && state.plan.valid && to_target > 0.01 &&
              state.plan.score_target > state.plan.score_current + params.search_margin) {
     out.searching = true;
@@ -563,7 +631,7 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
   } else {
     v = field_velocity(out.field, params);
   }
-  if (params.standoff) v = tangential(v, p_cam_roi);
+  if (params.standoff && !radial) v = tangential(v, p_cam_roi);
   v += clearance_velocity(obstacles_cam, samples_per_sr, params, &out.nearest_obstacle);
   out.v_c2.head<3>() = v;
   return out;

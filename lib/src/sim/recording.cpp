@@ -194,11 +194,25 @@ Eigen::Isometry3d pose_of(const Eigen::Vector3d& p, const Eigen::Quaterniond& q)
   return T;
 }
 
-std::optional<Eigen::Isometry3d> pose_at(const std::vector<JointRow>& rows, double t) {
-  // Rows are in time order: binary search for the first row at or after t - 1e-9.
+namespace {
+// Rows are in time order: binary search for the first row at or after t - 1e-9.
+const JointRow* row_at(const std::vector<JointRow>& rows, double t) {
   auto it = std::lower_bound(rows.begin(), rows.end(), t - 1e-9, [](const JointRow& r, double v) { return r.t < v; });
-  if (it == rows.end() || std::abs(it->t - t) > 1e-9) return std::nullopt;
-  return pose_of(it->p_world_cam, it->q_world_cam);
+  if (it == rows.end() || std::abs(it->t - t) > 1e-9) return nullptr;
+  return &*it;
+}
+}  // namespace
+
+std::optional<Eigen::Isometry3d> pose_at(const std::vector<JointRow>& rows, double t) {
+  const JointRow* r = row_at(rows, t);
+  if (!r) return std::nullopt;
+  return pose_of(r->p_world_cam, r->q_world_cam);
+}
+
+std::optional<JointVector> joints_at(const std::vector<JointRow>& rows, double t) {
+  const JointRow* r = row_at(rows, t);
+  if (!r) return std::nullopt;
+  return r->q;
 }
 
 // ---- CSV ----

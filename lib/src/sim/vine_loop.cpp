@@ -245,6 +245,12 @@ DepthView depth_view(const Cloud& frame, const Intrinsics& full, int every) {
 }
 }  // namespace
 
+double joint_limit_margin(const JointVector& q, const StepperParams& sp) {
+  double margin = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < 6; ++j) margin = std::min({margin, q(j) - sp.q_min(j), sp.q_max(j) - q(j)});
+  return margin;
+}
+
 Eigen::Vector3d arm_shoulder_world(const Eigen::Isometry3d& T_world_base) {
   return T_world_base * Ur5e().joint_frames(JointVector::Zero())[1].translation();
 }
@@ -518,6 +524,7 @@ void VineRun::submit_frame_v_c2(double t, double latency, const Eigen::Isometry3
   sum_.max_raw_v_c2_angular = std::max(sum_.max_raw_v_c2_angular, latest_.v2.v_c2.tail<3>().norm());
   if (config_.controller == VineController::paper && config_.rate == V2Rate::paper) loop_.submit_v_c2(v2, t, t + latency);
   if (persistent_) {
+    persistent_->set_joint_margin(joint_limit_margin(loop_.q(), sp_));  // the joint state at capture
     last_persistent_ = persistent_->step(latest_, undersampled_, T_world_cam, t, frame_index_);
     const PersistentStep& ps = last_persistent_;
     sum_.search_frames += ps.searching ? 1 : 0;

@@ -123,6 +123,15 @@ struct PersistentParams {
   /// when the caller sets it) are not candidates: the arm would reach them with its elbow
   /// straight (0: no such test) [m].
   double search_reach = 0.0;
+  /// With search_band: sweep the arc instead of planning on it. Once the camera is on the ROI
+  /// boundary it travels along the arc (r - search_radius from the centre) at up to search_speed
+  /// to its end on the side the arm reaches farther (in steps of search_band_step, out to
+  /// search_max_angle, within search_reach of the shoulder), and the hold (addition 4) returns
+  /// to the best frame it saw. The planner's predicted share counts unseen space as free and
+  /// keeps the camera near the approach; the sweep looks.
+  bool search_sweep = false;
+  /// [rad] the sweep ends where it brings a joint this near its limit (PersistentState::joint_margin).
+  double search_sweep_margin = 0.1;
 
   /// Empty when usable; else "<field> = <value>: must be ...".
   std::string validate() const;
@@ -333,6 +342,17 @@ struct PersistentState {
   /// The arm's shoulder (the centre of joint 2's travel) in the world frame, for search_reach;
   /// unset: no reach test.
   std::optional<Eigen::Vector3d> p_world_shoulder;
+  /// The arm's smallest distance from a joint limit at the frame's capture [rad], when the caller
+  /// knows the joint state; the sweep ends where it falls below search_sweep_margin.
+  std::optional<double> joint_margin;
+  /// The sweep of search_sweep, planned when the camera first reaches the ROI boundary.
+  struct Sweep {
+    bool planned = false;       ///< its end has been chosen
+    bool done = false;          ///< it has ended
+    double end = 0.0;           ///< signed azimuth of its end from the approach [rad]
+    double start_margin = 0.0;  ///< the joint margin when it began [rad]
+  };
+  Sweep sweep;  ///< the sweep's progress
 };
 /// `roi_radius` and `range` (the OOI detection range) are the scene's.
 PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_cam, const Eigen::Isometry3d& T_world_cam,

@@ -256,6 +256,8 @@ Recording read_recording(const std::string& dir);
 
 /// The camera pose of the joints row at time t (within 1e-9 s), if there is one.
 std::optional<Eigen::Isometry3d> pose_at(const std::vector<JointRow>& rows, double t);
+/// The joint angles of the row logged at time t (within 1 ns), if any.
+std::optional<JointVector> joints_at(const std::vector<JointRow>& rows, double t);
 /// The pose with translation p and rotation q.
 Eigen::Isometry3d pose_of(const Eigen::Vector3d& p, const Eigen::Quaterniond& q);
 

@@ -124,6 +124,9 @@ using unveil::vine_loop_params;
 /// The arm's shoulder in the world (joint 2's origin, on joint 1's axis, whatever q1): what
 /// PersistentFrames::set_shoulder takes, in the live loop and in `unveil replay`.
 Eigen::Vector3d arm_shoulder_world(const Eigen::Isometry3d& T_world_base);
+/// The smallest distance of any joint of q from its limit in `sp` [rad]
+/// (PersistentFrames::set_joint_margin takes it, in the live loop and in `unveil replay`).
+double joint_limit_margin(const JointVector& q, const StepperParams& sp);
 
 /// The persistent-unveil controller frame by frame, as the live loop runs it (and `unveil replay
 /// --controller persistent-unveil` on a recording): its state (the OOI memory, the obstacle map,
@@ -141,6 +144,8 @@ class PersistentFrames {
                       long frame_index);
   /// The arm's shoulder in the world frame (the search's reach test).
   void set_shoulder(const Eigen::Vector3d& p_world_shoulder) { state_.p_world_shoulder = p_world_shoulder; }
+  /// The arm's smallest joint-limit margin at the next frame's capture [rad] (the sweep's end).
+  void set_joint_margin(double margin_rad) { state_.joint_margin = margin_rad; }
 
  private:
   PersistentParams params_;

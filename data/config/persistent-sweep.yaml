@@ -1,0 +1,18 @@
+# persistent-unveil sweeping the level arc around the row (docs/controller.md, "The sweep along
+# the arc"): the arc file's settings (data/config/persistent-arc.yaml), and instead of the planned
+# search the camera, once on the ROI boundary, travels along the arc at the ROI centre's height
+# to its end on the side the arm reaches farther (out to 83 degrees, within 0.7 m of the arm's
+# shoulder), until a joint comes within 0.1 rad of its limit; the hold then returns to the frame
+# that saw the most stalk surface.
+# unveil vine --config data/config/persistent-sweep.yaml
+persistent:
+  hold_by_area: true
+  search_band: true
+  search_band_min_azimuth: 0.0
+  search_max_angle: 1.45
+  search_reach: 0.7
+  search_speed: 0.3
+  singular_threshold: 0.02
+  limit_avoid_soft: true
+  search_sweep: true
+  search_sweep_margin: 0.1
