@@ -1,5 +1,5 @@
 /// @file
-/// The persistent-unveil controller: the paper's u_c = v_c1 + v_c2, eq. (1), with four switchable
+/// The persistent-unveil controller: the paper's u_c = v_c1 + v_c2, eq. (1), with five switchable
 /// additions where the paper's law fails on varied vines (docs/controller.md gives the measurements):
 ///
 ///  1. A memory of the OOI (OoiMemory): OOI points seen in past frames, fused into voxels in the
@@ -24,7 +24,9 @@
 ///  5. A search along the ROI sphere (plan_view): where the local field of 2 stalls in a balance
 ///     of pushes, candidate views on the ROI sphere are scored by how many remembered OOI voxels
 ///     (and the stalk's line extended past them) they would see past the obstacle points of the
-///     last frames (ObstacleMap), and the camera moves, tangentially, to the best one.
+///     last frames (ObstacleMap), and the camera moves, tangentially, to the best one. With
+///     search_sweep (5b) the camera sweeps a level arc instead and the hold of 4 takes the best
+///     frame it saw.
 ///
 /// Eigen only, like the rest of control/.
 #pragma once
