@@ -7,6 +7,7 @@
 #include "unveil/control/persistent.hpp"
 #include "unveil/control/roi.hpp"
 #include "unveil/io/config.hpp"
+#include "unveil/render/realsense.hpp"
 #include "unveil/robot/two_rate_loop.hpp"
 #include "unveil/robot/ur5e.hpp"
 #include "support.hpp"
@@ -411,6 +412,107 @@ TEST_CASE("the hold by area chooses the view that saw the most stalk surface, wh
   CHECK(!PersistentParams{}.hold_by_area);
 }
 
+namespace {
+// A vertical 60 mm stalk of 100 points at the origin, and world points in the frame of a camera at T.
+Points vertical_stalk() {
+  Points stalk;
+  for (int k = 0; k < 100; ++k) stalk.emplace_back(0.0, 0.0, -0.03 + 0.06 * (k + 0.5) / 100);
+  return stalk;
+}
+Points in_cam(const Points& world, const Eigen::Isometry3d& T) {
+  Points out;
+  for (const auto& p : world) out.push_back(T.inverse() * p);
+  return out;
+}
+// Views A (0.40 m along +x) and B (0.37 m along -y) of the origin, both on the ROI boundary.
+const Eigen::Isometry3d kViewA = unveil::sim::look_at(V3(0.40, 0.0, 0.0), V3::Zero());
+const Eigen::Isometry3d kViewB = unveil::sim::look_at(V3(0.0, -0.37, 0.0), V3::Zero());
+}  // namespace
+
+TEST_CASE("hold_clear turns down a view whose line of sight the obstacle map saw blocked", "[control][persistent]") {
+  // A vertical 60 mm stalk at the ROI centre. View A from 0.40 m along +x saw 100 OOI points
+  // (surface 100 * 0.16 = 16), view B from 0.37 m along -y saw 100 (13.7): by area A wins. A later
+  // frame, with no stalk in view, saw a leaf 0.2 m along +x, across A's line of sight and clear of
+  // B's. Weighed by the share of the memory a camera at each view would see past the map, A
+  // scores 0 and B wins.
+  const V3 roi(0.0, 0.0, 0.0);
+  const Points stalk_world = vertical_stalk();
+  Points leaf_world;
+  for (double y = -0.02; y <= 0.02 + 1e-9; y += 0.002)
+    for (double z = -0.03; z <= 0.03 + 1e-9; z += 0.002) leaf_world.emplace_back(0.2, y, z);
+  const Eigen::Isometry3d &Ta = kViewA, &Tb = kViewB, Tc = unveil::sim::look_at(V3(0.30, -0.25, 0.0), roi);
+  for (bool clear : {false, true}) {
+    PersistentParams p;
+    p.hold_by_area = true;
+    p.hold_clear = clear;
+    p.budget_s = 0.5;
+    REQUIRE(p.validate().empty());
+    unveil::PersistentState st(p);
+    unveil::persistent_v_c2(in_cam(stalk_world, Ta), {}, Ta, roi, 0.4, 0.5, 0.0, 0, nullptr, 1e-3, 1e6, p, st);
+    unveil::persistent_v_c2(in_cam(stalk_world, Tb), {}, Tb, roi, 0.4, 0.5, 0.1, 1, nullptr, 1e-3, 1e6, p, st);
+    unveil::persistent_v_c2({}, in_cam(leaf_world, Tc), Tc, roi, 0.4, 0.5, 0.2, 2, nullptr, 1e-3, 1e6, p, st);
+    REQUIRE(st.patience.views.size() == 2);
+    CHECK(st.patience.views[0].area > st.patience.views[1].area);
+    const auto s = unveil::persistent_v_c2(in_cam(stalk_world, Tb), {}, Tb, roi, 0.4, 0.5, 0.6, 3, nullptr, 1e-3, 1e6, p, st);
+    CHECK(s.holding);
+    CHECK(st.patience.p_world_best.isApprox(clear ? Tb.translation() : Ta.translation()));
+  }
+  // It needs the map (search) and the hold (patience); the YAML key.
+  PersistentParams bad;
+  bad.hold_clear = true;
+  bad.search = false;
+  CHECK(bad.validate().find("hold_clear") != std::string::npos);
+  unveil::ControlParams cp;
+  PersistentParams from_yaml;
+  unveil::apply_control_yaml_text("persistent: {hold_clear: true}\n", "c.yaml", cp, nullptr, &from_yaml);
+  CHECK(from_yaml.hold_clear);
+  CHECK(!PersistentParams{}.hold_clear);
+}
+
+TEST_CASE("hold_servo hands the held view to the loop and leaves the pull out of v_c2", "[control][persistent]") {
+  // Two frames on the boundary, then the hold: without the servo v_c2 pulls towards the held view
+  // (hold_gain, capped at search_speed); with it v_c2 has no pull and the step reports the view.
+  const V3 roi(0.0, 0.0, 0.0);
+  const Points stalk_world = vertical_stalk();
+  const Eigen::Isometry3d &Ta = kViewA, &Tb = kViewB;
+  for (bool servo : {false, true}) {
+    PersistentParams p;
+    p.search = false;
+    p.hold_by_area = true;  // A, from 0.40 m, saw the larger surface
+    p.hold_servo = servo;
+    p.budget_s = 0.5;
+    p.clearance_speed = 0.0;  // nothing else translates
+    REQUIRE(p.validate().empty());
+    unveil::PersistentState st(p);
+    unveil::persistent_v_c2(in_cam(stalk_world, Ta), {}, Ta, roi, 0.4, 0.5, 0.0, 0, nullptr, 1e-3, 1e6, p, st);
+    unveil::persistent_v_c2(in_cam(stalk_world, Tb), {}, Tb, roi, 0.4, 0.5, 0.1, 1, nullptr, 1e-3, 1e6, p, st);
+    const auto s = unveil::persistent_v_c2(in_cam(stalk_world, Tb), {}, Tb, roi, 0.4, 0.5, 0.6, 2, nullptr, 1e-3, 1e6, p, st);
+    REQUIRE(s.holding);
+    REQUIRE(st.patience.p_world_best.isApprox(Ta.translation()));
+    if (servo) {
+      REQUIRE(s.p_world_hold);
+      CHECK(s.p_world_hold->isApprox(Ta.translation()));
+      CHECK(s.v_c2.head<3>().norm() < 1e-12);
+    } else {
+      CHECK_FALSE(s.p_world_hold);
+      // Towards A (0.545 m away: hold_gain 0.8 capped at search_speed), then tangential to the
+      // ROI sphere.
+      const V3 to_a = Tb.linear().transpose() * (Ta.translation() - Tb.translation());
+      const V3 want = unveil::tangential(to_a.normalized() * p.search_speed, Tb.inverse() * roi);
+      CHECK((s.v_c2.head<3>() - want).norm() < 1e-9);
+    }
+  }
+  unveil::ControlParams cp;
+  PersistentParams from_yaml;
+  unveil::apply_control_yaml_text("persistent: {hold_servo: true, hold_servo_gain: 1.5}\n", "c.yaml", cp, nullptr, &from_yaml);
+  CHECK(from_yaml.hold_servo);
+  CHECK(from_yaml.hold_servo_gain == 1.5);
+  CHECK(!PersistentParams{}.hold_servo);
+  PersistentParams bad;
+  bad.hold_servo_gain = 0.0;
+  CHECK(bad.validate().find("hold_servo_gain") != std::string::npos);
+}
+
 TEST_CASE("the search's level arc and reach test choose only the candidates they allow", "[control][persistent]") {
   // A vertical stalk 10 cm above the ROI centre, nothing in the obstacle map, the camera in front
   // (along -y) on the boundary: every candidate sees the whole stalk, and the nearest one wins.
@@ -493,17 +595,6 @@ TEST_CASE("the shipped arc configuration reads, validates and differs from the d
 }
 
 namespace {
-// A camera at p_world looking at `target`, world z up (the image's x axis level).
-Eigen::Isometry3d looking_at(const V3& p_world, const V3& target) {
-  const V3 z = (target - p_world).normalized();
-  const V3 x = z.cross(V3::UnitZ()).normalized();
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear().col(0) = x;
-  T.linear().col(1) = z.cross(x);
-  T.linear().col(2) = z;
-  T.translation() = p_world;
-  return T;
-}
 // Runs the sweep frame by frame at 15 fps from the front of the ROI, the camera moved by v_c2
 // and kept aimed at the ROI centre (eq. (3)'s centring); `margin(az)` is the joint margin the
 // caller reports at azimuth az (none when it returns a negative number). Returns the camera
@@ -519,7 +610,7 @@ std::vector<V3> run_sweep(const PersistentParams& p, const V3& shoulder, double 
   std::vector<V3> path;
   const double dt = 1.0 / 15.0;
   for (int f = 0; f < frames; ++f) {
-    const Eigen::Isometry3d T = looking_at(cam, roi);
+    const Eigen::Isometry3d T = unveil::sim::look_at(cam, roi);
     Points ooi;
     for (const V3& s : stalk_world) ooi.push_back(T.inverse() * s);
     const V3 c = cam - roi;
@@ -607,7 +698,7 @@ TEST_CASE("the sweep travels the arc to the end the arm reaches farther, or unti
   CHECK(q.validate().empty());
 }
 
-TEST_CASE("the shipped sweep configuration is the arc file with the sweep on", "[control][persistent]") {
+TEST_CASE("the shipped sweep configuration is the arc file with the sweep and the hold's additions on", "[control][persistent]") {
   unveil::ControlParams cp, cp2;
   PersistentParams arc, sweep;
   unveil::apply_control_yaml(test::source_path("data/config/persistent-arc.yaml"), cp, nullptr, &arc);
@@ -616,6 +707,10 @@ TEST_CASE("the shipped sweep configuration is the arc file with the sweep on", "
   CHECK(sweep.search_sweep);
   CHECK_FALSE(arc.search_sweep);
   CHECK(sweep.search_sweep_margin == 0.1);
+  CHECK(sweep.hold_clear);
+  CHECK(sweep.hold_servo);
+  CHECK_FALSE(arc.hold_clear);
+  CHECK_FALSE(arc.hold_servo);
   // The fields the arc file sets, as there.
   sweep.search_sweep = arc.search_sweep;
   sweep.search_sweep_margin = arc.search_sweep_margin;

@@ -249,3 +249,47 @@ TEST_CASE("robot loop: params validate names the field", "[robot]") {
   CHECK_THAT(p.validate(), Catch::Contains("stepper.v_c2_timeout"));
   CHECK_THROWS_AS(TwoRateLoop(Ur5e(), p, kWork, Eigen::Vector3d(0, 0, 0)), std::invalid_argument);
 }
+
+TEST_CASE("robot loop: the hold's servo pulls the camera to the hold position from the current pose", "[robot]") {
+  const Ur5e arm;
+  TwoRateLoopParams params;
+  params.low_pass_input = unveil::LowPassInput::v_c2;
+  params.hold_servo_gain = 2.5;
+  params.hold_servo_speed = 0.3;
+  params.hold_servo_ramp = 0.5;
+  REQUIRE(params.validate().empty());
+  // The ROI centre 0.3 m ahead (inside r = 0.4 m: eq. (3) has no translation, only the centring),
+  // the hold position 6 cm to the camera's right, delivered with a v_c2 of zero at t = 0.101 s.
+  const Eigen::Isometry3d T0 = arm.fk_cam(kWork);
+  const Eigen::Vector3d p_base_roi = T0 * Eigen::Vector3d(0, 0, 0.3);
+  const Eigen::Vector3d p_hold = T0 * Eigen::Vector3d(0.06, 0, 0);
+  TwoRateLoop loop(arm, params, kWork, p_base_roi);
+  REQUIRE(loop.submit_v_c2(Twist::Zero(), 0.05, 0.101, p_hold));
+  REQUIRE(!loop.submit_v_c2(Twist::Zero(), 0.05, 0.1, Eigen::Vector3d(std::nan(""), 0, 0)));
+  double t = 0.0;
+  for (int k = 1; k <= 2000; ++k) {
+    t = k * params.robot_period;
+    const Eigen::Isometry3d T = loop.T_base_cam();
+    const LoopStep s = loop.step(t);
+    INFO("t = " << t);
+    const Eigen::Vector3d v_lin = s.u_c_filtered.head<3>();
+    if (t < 0.101) {
+      REQUIRE(!loop.hold_position());
+      REQUIRE(v_lin.norm() <= 1e-12);  // centred, inside the ROI: nothing translates
+      continue;
+    }
+    REQUIRE(loop.hold_position());
+    // Independently of the loop: gain (p_hold - p) in the camera frame, capped by the ramped speed.
+    Eigen::Vector3d want = 2.5 * (T.linear().transpose() * (p_hold - T.translation()));
+    const double cap = 0.3 * std::min(1.0, (t - 0.101) / 0.5);
+    if (want.norm() > cap) want *= cap / want.norm();
+    REQUIRE((s.v_c1.head<3>() - want).norm() <= 1e-9);  // eq. (3) adds no translation here
+    REQUIRE(s.u_c_filtered.head<3>().isApprox(s.v_c1.head<3>(), 1e-12));  // unfiltered: v_c2 is 0
+    if (k == 1000) loop.submit_v_c2(Twist::Zero(), t, t, Eigen::Vector3d(9, 9, 9));  // the first position stays
+  }
+  CHECK((loop.T_base_cam().translation() - p_hold).norm() < 1e-3);
+  CHECK((*loop.hold_position() - p_hold).norm() == 0.0);
+  TwoRateLoopParams bad;
+  bad.hold_servo_speed = 0.0;
+  CHECK_THAT(bad.validate(), Catch::Contains("hold_servo_speed"));
+}

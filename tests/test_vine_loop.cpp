@@ -4,6 +4,7 @@
 // is deterministic and equals the brute-force v_c2; the IK reproduces the start pose.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <optional>
 
 #include "support.hpp"
 #include "unveil/control/unveil.hpp"
@@ -134,16 +135,17 @@ TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the liv
       Twist v_c2;
       std::size_t memory = 0;
       bool searching = false;
+      std::optional<Eigen::Vector3d> hold;
     };
     std::vector<F> frames;
     void on_frame(const FrameRecord& f) override {
       REQUIRE(f.persistent != nullptr);
       frames.push_back(F{*f.frame, *f.pipeline, f.T_world_cam, f.q, f.t_capture, f.index, f.persistent->v_c2,
-                         f.persistent->memory_size, f.persistent->searching});
+                         f.persistent->memory_size, f.persistent->searching, f.persistent->p_world_hold});
     }
   } live;
   VineLoopConfig cfg;
-  cfg.duration_s = 4.0;  // past the first detection (0.6 s) and into the hold (3 s later)
+  cfg.duration_s = 5.0;  // past the first detection (0.6 s) and into the hold (4 s later)
   cfg.controller = VineController::persistent;
   cfg.latency_s = 0.05;
   cfg.full_truth = false;
@@ -160,7 +162,7 @@ TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the liv
   PersistentFrames replay(cfg.persistent, cfg.loop.control.d_c, scene.roi_center_world(), scene.roi_radius, cfg.ooi_range_m,
                           cfg.render.intrinsics, cfg.every);
   replay.set_shoulder(arm_shoulder_world(cfg.T_world_base));
-  std::size_t moving = 0, remembered = 0, searching = 0;
+  std::size_t moving = 0, remembered = 0, searching = 0, held = 0;
   for (const auto& f : live.frames) {
     replay.set_joint_margin(joint_limit_margin(f.q, cfg.loop.stepper));
     const PersistentStep ps = replay.step(f.pipeline, f.frame, f.T_world_cam, f.t, f.index);
@@ -168,6 +170,8 @@ TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the liv
     CHECK(ps.v_c2 == f.v_c2);
     CHECK(ps.memory_size == f.memory);
     CHECK(ps.searching == f.searching);
+    CHECK(ps.p_world_hold == f.hold);
+    held += f.hold ? 1 : 0;
     moving += f.v_c2.norm() > 1e-3 ? 1 : 0;
     remembered = std::max(remembered, f.memory);
     searching += f.searching ? 1 : 0;
@@ -175,6 +179,7 @@ TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the liv
   CHECK(moving > 10);       // v_c2 is not zero throughout: the comparison means something
   CHECK(remembered > 20);   // nor is the memory empty
   if (cfg.persistent.search_sweep) CHECK(searching > 10);  // nor the sweep idle
+  if (cfg.persistent.hold_servo) CHECK(held > 3);           // and the hold handed its view to the loop
   // A controller that has not seen the frames before gives another v_c2 on the last one.
   PersistentFrames fresh(cfg.persistent, cfg.loop.control.d_c, scene.roi_center_world(), scene.roi_radius, cfg.ooi_range_m,
                          cfg.render.intrinsics, cfg.every);

@@ -1,9 +1,12 @@
 # persistent-unveil sweeping the level arc around the row (docs/controller.md, "The sweep along
-# the arc"): the arc file's settings (data/config/persistent-arc.yaml), and instead of the planned
-# search the camera, once on the ROI boundary, travels along the arc at the ROI centre's height
-# to its end on the side the arm reaches farther (out to 83 degrees, within 0.7 m of the arm's
-# shoulder), until a joint comes within 0.1 rad of its limit; the hold then returns to the frame
-# that saw the most stalk surface.
+# the arc" and "The hold against swaying leaves"): the arc file's settings
+# (data/config/persistent-arc.yaml), and instead of the planned search the camera, once on the ROI
+# boundary, travels along the arc at the ROI centre's height to its end on the side the arm
+# reaches farther (out to 83 degrees, within 0.7 m of the arm's shoulder), until a joint comes
+# within 0.1 rad of its limit. The hold then returns to the frame that saw the most stalk
+# surface, weighed by the share of the remembered stalk a camera there would see past the
+# obstacles of the last 60 frames, and the robot cycle pulls the camera there from the arm's
+# current pose (2.5 /s, unfiltered).
 # unveil vine --config data/config/persistent-sweep.yaml
 persistent:
   hold_by_area: true
@@ -16,3 +19,5 @@ persistent:
   limit_avoid_soft: true
   search_sweep: true
   search_sweep_margin: 0.1
+  hold_clear: true
+  hold_servo: true

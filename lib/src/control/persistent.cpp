@@ -34,6 +34,7 @@ std::string PersistentParams::validate() const {
   if (!(std::isfinite(clearance_speed) && clearance_speed >= 0.0)) return invalid_field("clearance_speed", clearance_speed, "finite and >= 0");
   if (!(std::isfinite(budget_s) && budget_s >= 0.0)) return invalid_field("budget_s", budget_s, "finite and >= 0");
   if (!pos(hold_gain)) return invalid_field("hold_gain", hold_gain, "finite and positive");
+  if (!pos(hold_servo_gain)) return invalid_field("hold_servo_gain", hold_servo_gain, "finite and positive");
   if (!(hold_bin >= 1e-5 && hold_bin <= 1.0)) return invalid_field("hold_bin", hold_bin, "in [1e-5, 1] m");
   if (!pos(hold_axis_radius)) return invalid_field("hold_axis_radius", hold_axis_radius, "finite and positive");
   if (!pos(search_voxel)) return invalid_field("search_voxel", search_voxel, "finite and positive");
@@ -55,6 +56,7 @@ std::string PersistentParams::validate() const {
   if (!(std::isfinite(search_sweep_margin) && search_sweep_margin >= 0.0))
     return invalid_field("search_sweep_margin", search_sweep_margin, "finite and >= 0");
   if (search_sweep && !(search && search_band)) return "search_sweep = true: needs search and search_band true";
+  if (hold_clear && !(search && patience)) return "hold_clear = true: needs search and patience true";
   return {};
 }
 
@@ -266,6 +268,28 @@ Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_ca
 // 4. Patience
 
 namespace {
+// Share of the targets a camera at `eye` looking at `look` would see: within range, within
+// 20 degrees of the optical axis, and no occupied voxel on the segment (but near the target).
+double visible_share(const Points& targets, const ObstacleMap& map, const Eigen::Vector3d& eye, const Eigen::Vector3d& look,
+                     double range, const PersistentParams& params) {
+  if (targets.empty()) return 0.0;
+  const Eigen::Vector3d axis = (look - eye).normalized();
+  const double cos_fov = std::cos(20.0 * kPi / 180.0);
+  const double step = 0.8 * params.search_voxel;
+  std::size_t seen = 0;
+  for (const Eigen::Vector3d& q : targets) {
+    const Eigen::Vector3d v = q - eye;
+    const double dist = v.norm();
+    if (!(dist > 0.0) || dist > range) continue;
+    const Eigen::Vector3d dir = v / dist;
+    if (dir.dot(axis) < cos_fov) continue;
+    bool free = true;
+    for (double s = step; s < dist - params.neighbour && free; s += step) free = !map.occupied(eye + s * dir);
+    seen += free ? 1 : 0;
+  }
+  return static_cast<double>(seen) / static_cast<double>(targets.size());
+}
+
 /// The principal line of `pts` (at least one): their centroid and the unit eigenvector of their
 /// scatter matrix with the largest eigenvalue.
 void principal_line(const Points& pts, Eigen::Vector3d& centre, Eigen::Vector3d& axis) {
@@ -286,9 +310,13 @@ void PatienceState::observe(double t, std::size_t n, std::vector<std::tuple<long
   if (on_boundary && !chosen) views.push_back(View{p_world_cam, std::move(seen), n, std::move(ooi_world), area});
 }
 
-void PatienceState::choose(const OoiMemory* memory, const PersistentParams& params) {
+void PatienceState::choose(const OoiMemory* memory, const PersistentParams& params, const ObstacleMap* map,
+                           const Eigen::Vector3d& p_world_roi, double range) {
   if (chosen) return;
   chosen = true;
+  // hold_clear: the memory's voxels in the world frame, the targets each view is tested against.
+  const bool clear = params.hold_clear && map && memory && memory->size() > 0;
+  const Points targets = clear ? memory->points_in(Eigen::Isometry3d::Identity()) : Points{};
   // By area: the view's own sum of z^2, whatever the memory holds. By length: the memory's
   // principal axis through its centroid; a view scores the bins of hold_bin along it that its OOI
   // points near the axis fall in.
@@ -314,6 +342,7 @@ void PatienceState::choose(const OoiMemory* memory, const PersistentParams& para
       }
       score = static_cast<double>(bins.size()) + 1e-3 * score;  // the voxels' share breaks ties
     }
+    if (clear) score *= visible_share(targets, *map, v.p_world_cam, p_world_roi, range, params);
     if (score > best) {  // the first of equal views
       best = score;
       p_world_best = v.p_world_cam;
@@ -401,27 +430,6 @@ Points targets_of(const Points& ooi_world, double extend, double step) {
   return t;
 }
 
-// Share of the targets a camera at `eye` looking at `look` would see: within range, within
-// 20 degrees of the optical axis, and no occupied voxel on the segment (but near the target).
-double visible_share(const Points& targets, const ObstacleMap& map, const Eigen::Vector3d& eye, const Eigen::Vector3d& look,
-                     double range, const PersistentParams& params) {
-  if (targets.empty()) return 0.0;
-  const Eigen::Vector3d axis = (look - eye).normalized();
-  const double cos_fov = std::cos(20.0 * kPi / 180.0);
-  const double step = 0.8 * params.search_voxel;
-  std::size_t seen = 0;
-  for (const Eigen::Vector3d& q : targets) {
-    const Eigen::Vector3d v = q - eye;
-    const double dist = v.norm();
-    if (!(dist > 0.0) || dist > range) continue;
-    const Eigen::Vector3d dir = v / dist;
-    if (dir.dot(axis) < cos_fov) continue;
-    bool free = true;
-    for (double s = step; s < dist - params.neighbour && free; s += step) free = !map.occupied(eye + s * dir);
-    seen += free ? 1 : 0;
-  }
-  return static_cast<double>(seen) / static_cast<double>(targets.size());
-}
 }  // namespace
 
 ViewPlan plan_view(const Points& ooi_world, const ObstacleMap& map, const Eigen::Vector3d& p_world_roi,
@@ -533,6 +541,26 @@ Eigen::Vector3d field_velocity(const OcclusionField& field, const PersistentPara
   return v;
 }
 
+namespace {
+// Addition 4's record of a frame: its OOI count, the memory voxels it saw, and for the candidates
+// (frames on the boundary before the hold) the OOI points of the length score or the surface of
+// the area score.
+void observe_view(const Points& ooi_cam, const Eigen::Isometry3d& T_world_cam, bool on_boundary, double t,
+                  const PersistentParams& params, PersistentState& state) {
+  const bool candidate = on_boundary && !state.patience.chosen;
+  Points view_ooi;  // the frame's OOI points in the world frame, for the hold's length score
+  if (params.hold_by_length && candidate) {
+    view_ooi.reserve(ooi_cam.size());
+    for (const auto& p : ooi_cam) view_ooi.push_back(T_world_cam * p);
+  }
+  double area = 0.0;  // the hold's area score
+  if (params.hold_by_area && candidate)
+    for (const auto& p : ooi_cam) area += p.z() * p.z();
+  state.patience.observe(t, ooi_cam.size(), params.memory ? state.memory.seen_keys() : std::vector<std::tuple<long, long, long>>{},
+                         T_world_cam.translation(), on_boundary, std::move(view_ooi), area);
+}
+}  // namespace
+
 PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_cam, const Eigen::Isometry3d& T_world_cam,
                                const Eigen::Vector3d& p_world_roi, double roi_radius, double range, double t, long frame,
                                const DepthView* depth, double d_c, double samples_per_sr, const PersistentParams& params,
@@ -552,20 +580,12 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
   const Eigen::Vector3d p_cam_roi = T_world_cam.inverse() * p_world_roi;
   const double dist = p_cam_roi.norm();
   const bool on_boundary = dist <= roi_radius + 0.005 && dist >= roi_radius - (params.standoff ? params.standoff_depth : 0.1) - 0.01;
-  Points view_ooi;  // the frame's OOI points in the world frame, for the hold's length score
-  if (params.hold_by_length && on_boundary && !state.patience.chosen) {
-    view_ooi.reserve(ooi_cam.size());
-    for (const auto& p : ooi_cam) view_ooi.push_back(T_world_cam * p);
-  }
-  double area = 0.0;  // the hold's area score, for the frames that are its candidates
-  if (params.hold_by_area && on_boundary && !state.patience.chosen)
-    for (const auto& p : ooi_cam) area += p.z() * p.z();
-  state.patience.observe(t, ooi_cam.size(), params.memory ? state.memory.seen_keys() : std::vector<std::tuple<long, long, long>>{},
-                         p_world_cam, on_boundary, std::move(view_ooi), area);
+  observe_view(ooi_cam, T_world_cam, on_boundary, t, params, state);
   out.field = occlusion_field(pts, obstacles_cam, d_c, samples_per_sr, params);
   out.holding = state.patience.holding(t, params);
   if (out.holding) {
-    state.patience.choose(params.memory ? &state.memory : nullptr, params);
+    state.patience.choose(params.memory ? &state.memory : nullptr, params, params.search ? &state.obstacles : nullptr,
+                          p_world_roi, range);
     out.holding = state.patience.chosen;
   }
 
@@ -602,7 +622,9 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
   bool radial = false;  // the motion keeps its radial part (the sweep holds the arc's radius)
   const Eigen::Matrix3d R_cam_world = T_world_cam.linear().transpose();
   const double to_target = state.plan.valid ? (state.plan.p_world_target - p_world_cam).norm() : 0.0;
-  if (out.holding) {
+  if (out.holding && params.hold_servo) {
+    out.p_world_hold = state.patience.p_world_best;  // the loop pulls the camera there (hold_servo)
+  } else if (out.holding) {
     // Back to the best view, tangentially; eq. (3) and the stand-off keep the distance and aim.
     v = params.hold_gain * (R_cam_world * (state.patience.p_world_best - p_world_cam));
     if (v.norm() > params.search_speed) v *= params.search_speed / v.norm();

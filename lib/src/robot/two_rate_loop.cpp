@@ -30,6 +30,12 @@ std::string TwoRateLoopParams::validate() const {
   if (!std::isfinite(upright_gain) || upright_gain < 0.0) return invalid_field("upright_gain", upright_gain, "finite and >= 0");
   if (!std::isfinite(standoff_gain) || standoff_gain <= 0.0)
     return invalid_field("standoff_gain", standoff_gain, "finite and positive");
+  if (!std::isfinite(hold_servo_gain) || hold_servo_gain <= 0.0)
+    return invalid_field("hold_servo_gain", hold_servo_gain, "finite and positive");
+  if (!std::isfinite(hold_servo_speed) || hold_servo_speed <= 0.0)
+    return invalid_field("hold_servo_speed", hold_servo_speed, "finite and positive");
+  if (!std::isfinite(hold_servo_ramp) || hold_servo_ramp < 0.0)
+    return invalid_field("hold_servo_ramp", hold_servo_ramp, "finite and >= 0");
   std::string e = control.validate();
   if (!e.empty()) return "control." + e;
   e = stepper.validate();
@@ -56,12 +62,14 @@ TwoRateLoop::TwoRateLoop(const Ur5e& model, const TwoRateLoopParams& params, con
       t_(t0),
       t0_(t0) {}
 
-bool TwoRateLoop::submit_v_c2(const Twist& v_c2, double capture_time, double arrival_time) {
+bool TwoRateLoop::submit_v_c2(const Twist& v_c2, double capture_time, double arrival_time,
+                              const std::optional<Eigen::Vector3d>& p_base_hold) {
   if (!std::isfinite(capture_time) || !std::isfinite(arrival_time) || arrival_time < capture_time) return false;
+  if (p_base_hold && !p_base_hold->allFinite()) return false;
   // Keep the queue ordered by arrival (computations may finish out of order).
   auto it = pending_.end();
   while (it != pending_.begin() && std::prev(it)->arrival_time > arrival_time) --it;
-  pending_.insert(it, Pending{v_c2, capture_time, arrival_time});
+  pending_.insert(it, Pending{v_c2, capture_time, arrival_time, p_base_hold});
   return true;
 }
 
@@ -87,6 +95,14 @@ double TwoRateLoop::limit_avoid_roll() const {
   return std::max(-1.0, std::min(1.0, applied));
 }
 
+Eigen::Vector3d TwoRateLoop::hold_servo(const Eigen::Isometry3d& T_base_cam, const Eigen::Vector3d& p_cam_roi, double t) const {
+  Eigen::Vector3d v = params_.hold_servo_gain * (T_base_cam.linear().transpose() * (*hold_position_ - T_base_cam.translation()));
+  if (params_.standoff_depth > 0.0) v = tangential(v, p_cam_roi);
+  const double ramp = params_.hold_servo_ramp > 0.0 ? std::clamp((t - hold_since_) / params_.hold_servo_ramp, 0.0, 1.0) : 1.0;
+  const double cap = ramp * params_.hold_servo_speed, n = v.norm();
+  return n > cap ? Eigen::Vector3d(v * (cap / n)) : v;
+}
+
 LoopStep TwoRateLoop::step(double t) {
   LoopStep out;
   out.t = t;
@@ -98,6 +114,10 @@ LoopStep TwoRateLoop::step(double t) {
     if (s.capture_time > held_capture_time_) {
       hold_.set(s.v_c2, s.capture_time);
       held_capture_time_ = s.capture_time;
+      if (s.p_base_hold && !hold_position_) {
+        hold_position_ = s.p_base_hold;
+        hold_since_ = s.arrival_time;
+      }
     }
     pending_.pop_front();
   }
@@ -113,6 +133,7 @@ LoopStep TwoRateLoop::step(double t) {
   if (params_.upright_gain > 0.0)  // the upright roll addition beside eq. (3); off for the paper's law
     out.v_c1(5) += params_.upright_gain * upright_roll_error(out.T_base_cam.linear());
   if (params_.limit_avoid_gain > 0.0) out.v_c1(5) += limit_avoid_roll();
+  if (hold_position_) out.v_c1.head<3>() += hold_servo(out.T_base_cam, out.p_cam_roi, t);
 
   const bool stale = stepper_.v_c2_is_stale(out.v_c2_age);
   out.v_c2 = stale ? Twist::Zero() : hold_.value();

@@ -383,6 +383,8 @@ TwoRateLoopParams VineRun::loop_params(const VineScene& scene, const VineLoopCon
     lp.limit_avoid_gain = pers.limit_avoid_gain;
     lp.limit_avoid_dead_zone = pers.limit_avoid_dead_zone;
     lp.limit_avoid_soft = pers.limit_avoid_soft;
+    lp.hold_servo_gain = pers.hold_servo_gain;
+    lp.hold_servo_speed = pers.search_speed;
     lp.stepper.singular_threshold = pers.singular_threshold;
     lp.stepper.damping_max = pers.singular_threshold;
   }
@@ -528,7 +530,9 @@ void VineRun::submit_frame_v_c2(double t, double latency, const Eigen::Isometry3
     last_persistent_ = persistent_->step(latest_, undersampled_, T_world_cam, t, frame_index_);
     const PersistentStep& ps = last_persistent_;
     sum_.search_frames += ps.searching ? 1 : 0;
-    loop_.submit_v_c2(ps.v_c2, t, t + latency);
+    std::optional<Eigen::Vector3d> p_base_hold;
+    if (ps.p_world_hold) p_base_hold = config_.T_world_base.inverse() * *ps.p_world_hold;
+    loop_.submit_v_c2(ps.v_c2, t, t + latency, p_base_hold);
     sum_.hold_frames += ps.holding ? 1 : 0;
     sum_.memory_voxels_final = static_cast<long>(ps.memory_size);
   }
@@ -588,11 +592,9 @@ void VineRun::robot_cycle(long i, double t, const Eigen::Isometry3d& T_world_cam
     sum_.start_distance_m = dist_[0];
     sum_.start_theta_rad = theta_[0];
   }
-  for (int j = 0; j < 6; ++j) {
+  for (int j = 0; j < 6; ++j)
     sum_.max_joint_speed_ratio = std::max(sum_.max_joint_speed_ratio, std::abs(s.result.qdot(j)) / sp_.max_joint_speed(j));
-    const double margin = std::min(loop_.q()(j) - sp_.q_min(j), sp_.q_max(j) - loop_.q()(j));
-    sum_.min_limit_margin_rad = std::min(sum_.min_limit_margin_rad, margin);
-  }
+  sum_.min_limit_margin_rad = std::min(sum_.min_limit_margin_rad, joint_limit_margin(loop_.q(), sp_));
   sum_.scaled_cycles += s.result.scaled ? 1 : 0;
   sum_.singular_cycles += s.result.near_singularity ? 1 : 0;
   sum_.limit_cycles += s.result.at_limit ? 1 : 0;

@@ -90,6 +90,13 @@ struct PersistentParams {
   /// tau = 0.4 s) the hold is damped with zeta = 1 / (2 sqrt(tau hold_gain)): 0.88 at 0.8; 2.5
   /// (zeta 0.5) leaves the camera swinging at 1-2 cm/s for seconds.
   double hold_gain = 0.8;
+  /// The hold's pull runs in the robot cycle instead (TwoRateLoopParams::hold_servo_gain): the
+  /// controller reports the held view's position (PersistentStep::p_world_hold) and leaves the
+  /// pull out of v_c2, and the loop moves the camera there from the arm's current pose at
+  /// hold_servo_gain, at most search_speed, unfiltered like eq. (3). Through the low-pass the
+  /// return from a view 0.3 m away takes 4-5 s at hold_gain 0.8; the servo at 2.5 /s about 2 s.
+  bool hold_servo = false;
+  double hold_servo_gain = 2.5;  ///< [1/s]
   /// Score the candidate views of the hold by the length of the stalk they saw: the number of
   /// bins of hold_bin along the memory's principal axis that the view's OOI points within
   /// hold_axis_radius of the axis fall in (false: the share of the memory's voxels the view saw).
@@ -98,6 +105,12 @@ struct PersistentParams {
   /// view's OOI points (a pixel at depth z covers z^2 / (f_x f_y) of a surface facing the camera),
   /// so that a view's score does not depend on what the memory holds when the hold begins.
   bool hold_by_area = false;
+  /// Weigh each candidate's score by the share of the memory's voxels that a camera at the
+  /// candidate, looking at the ROI centre, would see past the obstacle map of the search
+  /// (addition 5, the last search_frames frames) when the hold begins. A swaying leaf that the
+  /// frames saw cross the line of sight at other moments then counts against a view that one
+  /// frame saw clear. Needs search.
+  bool hold_clear = false;
   double hold_bin = 0.001;          ///< [m] bin along the axis (a row of the image is 0.44 mm at 0.4 m)
   double hold_axis_radius = 0.015;  ///< [m] OOI points farther from the axis do not count
   // 5. Search along the ROI sphere.
@@ -238,6 +251,8 @@ double upright_roll_error(const Eigen::Matrix3d& R_base_cam);
 /// to the ROI sphere.
 Eigen::Vector3d tangential(const Eigen::Vector3d& v, const Eigen::Vector3d& p_cam_roi);
 
+class ObstacleMap;
+
 /// Addition 4: the best view so far and the budget.
 /// The best view is the frame, taken on the ROI boundary, that saw the largest share of the voxels
 /// the memory holds when the hold begins (or, without the memory, the most OOI points; with
@@ -266,7 +281,10 @@ struct PatienceState {
   /// share of its voxels each view saw or, with params.hold_by_length, by the length of the
   /// stalk it saw (hold_bin, hold_axis_radius); params.hold_by_area, by the surface it saw, wins
   /// over both.
-  void choose(const OoiMemory* memory, const PersistentParams& params = {});
+  /// With params.hold_clear and a map, each score is weighed by the share of the memory's voxels
+  /// a camera at the view, looking at p_world_roi, would see past the map (within `range`).
+  void choose(const OoiMemory* memory, const PersistentParams& params = {}, const ObstacleMap* map = nullptr,
+              const Eigen::Vector3d& p_world_roi = Eigen::Vector3d::Zero(), double range = 0.0);
 };
 
 /// Obstacle points of the last search_frames frames, voxelised in the world frame (addition 5).
@@ -326,6 +344,8 @@ struct PersistentStep {
   bool holding = false;
   /// The camera moves towards the view chosen by the search.
   bool searching = false;
+  /// With hold_servo, while holding: the held view's camera position (world frame) for the loop's servo.
+  std::optional<Eigen::Vector3d> p_world_hold;
   /// Voxels in the OOI memory after this frame.
   std::size_t memory_size = 0;
 };

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <deque>
+#include <optional>
 #include <string>
 
 #include "unveil/control/filters.hpp"
@@ -61,6 +62,15 @@ struct TwoRateLoopParams {
   /// once |w| reaches the dead zone: a roll that hovers at the dead zone then fades, where the
   /// hard cut turns the camera at the dead zone's speed in bursts as other motion moves a joint.
   bool limit_avoid_soft = false;
+  /// The hold's servo (not in the paper; PersistentParams::hold_servo): once a v_c2 sample that
+  /// carries a hold position has arrived, v_c1 also moves the camera towards that position (base
+  /// frame) every cycle from the current pose, hold_servo_gain (p_hold - p_cam), tangential to the
+  /// ROI sphere when standoff_depth > 0, at most hold_servo_speed, a cap that ramps up from 0 over
+  /// hold_servo_ramp after the arrival. Like eq. (3) it is a function of the pose and is not
+  /// filtered; through the low-pass of v_c2 (tau = 0.4 s) a pull of more than about 1 /s rings.
+  double hold_servo_gain = 2.5;   ///< [1/s]
+  double hold_servo_speed = 0.3;  ///< [m/s]
+  double hold_servo_ramp = 0.5;   ///< [s]
 
   /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;
@@ -95,8 +105,13 @@ class TwoRateLoop {
   /// A v_c2 computed from the frame captured at capture_time, available at arrival_time
   /// (>= capture_time). Samples whose arrival is in the future wait; an arrived sample replaces
   /// the held one only if its capture is newer. Returns false (and drops it) when the times are not
-  /// finite or arrival_time < capture_time.
-  bool submit_v_c2(const Twist& v_c2, double capture_time, double arrival_time);
+  /// finite or arrival_time < capture_time. `p_base_hold`, when set, is the hold's position (base
+  /// frame) that the servo of TwoRateLoopParams::hold_servo_gain pulls the camera to once this
+  /// sample is taken; the first one taken stays.
+  bool submit_v_c2(const Twist& v_c2, double capture_time, double arrival_time,
+                   const std::optional<Eigen::Vector3d>& p_base_hold = std::nullopt);
+  /// The hold's position the servo pulls to (unset until a sample carrying one was taken).
+  const std::optional<Eigen::Vector3d>& hold_position() const { return hold_position_; }
 
   /// Advances to time t (dt = t - time()). With dt not finite and positive the arm holds still and
   /// the result says invalid.
@@ -125,7 +140,9 @@ class TwoRateLoop {
     Twist v_c2;
     double capture_time;
     double arrival_time;
+    std::optional<Eigen::Vector3d> p_base_hold;
   };
+  Eigen::Vector3d hold_servo(const Eigen::Isometry3d& T_base_cam, const Eigen::Vector3d& p_cam_roi, double t) const;
   TwoRateLoopParams params_;
   Stepper stepper_;
   LowPassFilter filter_;
@@ -133,6 +150,8 @@ class TwoRateLoop {
   SampleHold hold_;
   double held_capture_time_;
   std::deque<Pending> pending_;
+  std::optional<Eigen::Vector3d> hold_position_;
+  double hold_since_ = 0.0;
   JointVector q_;
   Eigen::Vector3d p_base_roi_;
   double t_;
