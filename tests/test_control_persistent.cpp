@@ -711,6 +711,8 @@ TEST_CASE("the shipped sweep configuration is the arc file with the sweep and th
   CHECK(sweep.hold_servo);
   CHECK_FALSE(arc.hold_clear);
   CHECK_FALSE(arc.hold_servo);
+  CHECK(sweep.budget_s == 5.0);
+  CHECK(arc.budget_s == 4.0);
   // The fields the arc file sets, as there.
   sweep.search_sweep = arc.search_sweep;
   sweep.search_sweep_margin = arc.search_sweep_margin;

@@ -145,7 +145,7 @@ TEST_CASE("vine loop: PersistentFrames on the recorded frames reproduces the liv
     }
   } live;
   VineLoopConfig cfg;
-  cfg.duration_s = 5.0;  // past the first detection (0.6 s) and into the hold (4 s later)
+  cfg.duration_s = 6.0;  // past the first detection (0.6 s) and into the hold (4-5 s later)
   cfg.controller = VineController::persistent;
   cfg.latency_s = 0.05;
   cfg.full_truth = false;

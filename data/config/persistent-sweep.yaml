@@ -6,7 +6,8 @@
 # within 0.1 rad of its limit. The hold then returns to the frame that saw the most stalk
 # surface, weighed by the share of the remembered stalk a camera there would see past the
 # obstacles of the last 60 frames, and the robot cycle pulls the camera there from the arm's
-# current pose (2.5 /s, unfiltered).
+# current pose (2.5 /s, unfiltered). The hold begins 5 s after the first detection (4 s in the
+# arc file): the sweep meets more of the arc, and the faster return still ends near the view.
 # unveil vine --config data/config/persistent-sweep.yaml
 persistent:
   hold_by_area: true
@@ -21,3 +22,4 @@ persistent:
   search_sweep_margin: 0.1
   hold_clear: true
   hold_servo: true
+  budget_s: 5.0
