@@ -513,6 +513,86 @@ TEST_CASE("hold_servo hands the held view to the loop and leaves the pull out of
   CHECK(bad.validate().find("hold_servo_gain") != std::string::npos);
 }
 
+TEST_CASE("hold_sway leaves a held view that the frames at it see covered", "[control][persistent]") {
+  // A (0.40 m along +x) saw the larger surface and is held. Frames at A then see no OOI point (a
+  // leaf across its line of sight): after hold_sway_frames of them in a row the hold chooses B.
+  // A frame that sees the stalk again breaks the run; frames away from the held view do not count;
+  // with the option off, or no candidate left away from the covered views, A stays.
+  const V3 roi(0.0, 0.0, 0.0);
+  const Points stalk_world = vertical_stalk();
+  const Eigen::Isometry3d &Ta = kViewA, &Tb = kViewB;
+  const Eigen::Isometry3d T_away = unveil::sim::look_at(V3(0.28, 0.28, 0.0), roi);  // 0.31 m from A along the sphere
+  struct Case {
+    bool sway;
+    bool with_b;
+    int max;
+  };
+  for (const Case c : {Case{false, true, 2}, Case{true, true, 2}, Case{true, false, 2}, Case{true, true, 0}}) {
+    PersistentParams p;
+    p.search = false;
+    p.hold_by_area = true;
+    p.hold_servo = true;
+    p.hold_sway = c.sway;
+    p.hold_sway_max = c.max;
+    p.hold_sway_frames = 3;
+    p.budget_s = 0.5;
+    REQUIRE(p.validate().empty());
+    unveil::PersistentState st(p);
+    long frame = 0;
+    double t = 0.0;
+    auto step = [&](const Points& ooi_world, const Eigen::Isometry3d& T) {
+      const auto s = unveil::persistent_v_c2(in_cam(ooi_world, T), {}, T, roi, 0.4, 0.5, t, frame++, nullptr, 1e-3, 1e6, p, st);
+      t += 1.0 / 15.0;
+      return s;
+    };
+    step(stalk_world, Ta);
+    if (c.with_b) step(stalk_world, Tb);
+    t = 0.6;
+    REQUIRE(step(stalk_world, Ta).holding);
+    REQUIRE(st.patience.p_world_best.isApprox(Ta.translation()));
+    REQUIRE(st.patience.n_best == in_cam(stalk_world, Ta).size());
+    for (int k = 0; k < 5; ++k) step({}, T_away);  // away from the held view: not counted
+    step({}, Ta);
+    step({}, Ta);
+    step(stalk_world, Ta);  // seen again: the run starts over
+    step({}, Ta);
+    step({}, Ta);
+    CHECK(st.patience.p_world_best.isApprox(Ta.translation()));
+    const auto s = step({}, Ta);  // the third covered frame in a row
+    const bool leaves = c.sway && c.with_b && c.max > 0;
+    INFO("sway " << c.sway << ", B a candidate " << c.with_b << ", max " << c.max);
+    CHECK(s.holding);
+    CHECK(st.patience.p_world_best.isApprox(leaves ? Tb.translation() : Ta.translation()));
+    REQUIRE(s.p_world_hold);
+    CHECK(s.p_world_hold->isApprox(st.patience.p_world_best));
+    CHECK(st.patience.covered.size() == (c.sway && c.max > 0 ? 1u : 0u));  // A, whether or not it was left
+  }
+  // The YAML keys and validation.
+  unveil::ControlParams cp;
+  PersistentParams from_yaml;
+  unveil::apply_control_yaml_text(
+      "persistent: {hold_sway: true, hold_sway_fraction: 0.3, hold_sway_frames: 8, hold_sway_radius: 0.04, "
+      "hold_sway_max: 1, hold_sway_near: 0.01}\n",
+      "c.yaml", cp, nullptr, &from_yaml);
+  CHECK(from_yaml.hold_sway);
+  CHECK(from_yaml.hold_sway_fraction == 0.3);
+  CHECK(from_yaml.hold_sway_frames == 8);
+  CHECK(from_yaml.hold_sway_radius == 0.04);
+  CHECK(from_yaml.hold_sway_max == 1);
+  CHECK(from_yaml.hold_sway_near == 0.01);
+  CHECK(!PersistentParams{}.hold_sway);
+  PersistentParams bad;
+  bad.hold_sway = true;
+  bad.patience = false;
+  CHECK(bad.validate().find("hold_sway") != std::string::npos);
+  bad = PersistentParams{};
+  bad.hold_sway_fraction = 1.5;
+  CHECK(bad.validate().find("hold_sway_fraction") != std::string::npos);
+  bad = PersistentParams{};
+  bad.hold_sway_frames = 0;
+  CHECK(bad.validate().find("hold_sway_frames") != std::string::npos);
+}
+
 TEST_CASE("the search's level arc and reach test choose only the candidates they allow", "[control][persistent]") {
   // A vertical stalk 10 cm above the ROI centre, nothing in the obstacle map, the camera in front
   // (along -y) on the boundary: every candidate sees the whole stalk, and the nearest one wins.

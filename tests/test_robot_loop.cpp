@@ -285,10 +285,27 @@ TEST_CASE("robot loop: the hold's servo pulls the camera to the hold position fr
     if (want.norm() > cap) want *= cap / want.norm();
     REQUIRE((s.v_c1.head<3>() - want).norm() <= 1e-9);  // eq. (3) adds no translation here
     REQUIRE(s.u_c_filtered.head<3>().isApprox(s.v_c1.head<3>(), 1e-12));  // unfiltered: v_c2 is 0
-    if (k == 1000) loop.submit_v_c2(Twist::Zero(), t, t, Eigen::Vector3d(9, 9, 9));  // the first position stays
+    if (k == 1000) loop.submit_v_c2(Twist::Zero(), t, t, p_hold);  // the same position: the ramp goes on
   }
   CHECK((loop.T_base_cam().translation() - p_hold).norm() < 1e-3);
   CHECK((*loop.hold_position() - p_hold).norm() == 0.0);
+  // Another position (the hold chose another view) replaces it, and the ramp starts again at its
+  // arrival.
+  const Eigen::Vector3d p_next = T0 * Eigen::Vector3d(-0.04, 0, 0);
+  const double t_next = t + params.robot_period;
+  REQUIRE(loop.submit_v_c2(Twist::Zero(), t, t_next, p_next));
+  for (int k = 1; k <= 50; ++k) {
+    t += params.robot_period;
+    const Eigen::Isometry3d T = loop.T_base_cam();
+    const LoopStep s = loop.step(t);
+    INFO("t = " << t);
+    REQUIRE((*loop.hold_position() - p_next).norm() == 0.0);
+    Eigen::Vector3d want = 2.5 * (T.linear().transpose() * (p_next - T.translation()));
+    const double cap = 0.3 * std::min(1.0, (t - t_next) / 0.5);
+    if (want.norm() > cap) want *= cap / want.norm();
+    REQUIRE((s.v_c1.head<3>() - want).norm() <= 1e-9);
+  }
+  CHECK((loop.T_base_cam().translation() - p_hold).norm() > 1e-3);  // on its way to p_next
   TwoRateLoopParams bad;
   bad.hold_servo_speed = 0.0;
   CHECK_THAT(bad.validate(), Catch::Contains("hold_servo_speed"));

@@ -57,6 +57,14 @@ std::string PersistentParams::validate() const {
     return invalid_field("search_sweep_margin", search_sweep_margin, "finite and >= 0");
   if (search_sweep && !(search && search_band)) return "search_sweep = true: needs search and search_band true";
   if (hold_clear && !(search && patience)) return "hold_clear = true: needs search and patience true";
+  if (!(hold_sway_fraction >= 0.0 && hold_sway_fraction <= 1.0))
+    return invalid_field("hold_sway_fraction", hold_sway_fraction, "in [0, 1]");
+  if (hold_sway_frames < 1) return invalid_field("hold_sway_frames", hold_sway_frames, "at least 1");
+  if (!(std::isfinite(hold_sway_radius) && hold_sway_radius >= 0.0))
+    return invalid_field("hold_sway_radius", hold_sway_radius, "finite and >= 0");
+  if (hold_sway_max < 0) return invalid_field("hold_sway_max", hold_sway_max, "at least 0");
+  if (!pos(hold_sway_near)) return invalid_field("hold_sway_near", hold_sway_near, "finite and positive");
+  if (hold_sway && !patience) return "hold_sway = true: needs patience true";
   return {};
 }
 
@@ -325,7 +333,11 @@ void PatienceState::choose(const OoiMemory* memory, const PersistentParams& para
   const bool length = !area && memory && params.hold_by_length && memory->size() > 1;
   if (length) principal_line(memory->points_in(Eigen::Isometry3d::Identity()), mean, axis);
   double best = -1.0;
+  const double r2_covered = params.hold_sway_radius * params.hold_sway_radius;
   for (const View& v : views) {
+    if (std::any_of(covered.begin(), covered.end(),
+                    [&](const Eigen::Vector3d& c) { return (c - v.p_world_cam).squaredNorm() <= r2_covered; }))
+      continue;
     double score = area ? v.area : static_cast<double>(v.n);
     if (memory && !area) {
       std::size_t still = 0;  // voxels of this view the memory still holds
@@ -346,9 +358,38 @@ void PatienceState::choose(const OoiMemory* memory, const PersistentParams& para
     if (score > best) {  // the first of equal views
       best = score;
       p_world_best = v.p_world_cam;
+      n_best = v.n;
     }
   }
   if (best < 0.0) chosen = false;  // no view on the boundary yet: choose later
+}
+
+bool PatienceState::leave_if_covered(std::size_t n, const Eigen::Vector3d& p_world_cam, const OoiMemory* memory,
+                                     const PersistentParams& params, const ObstacleMap* map,
+                                     const Eigen::Vector3d& p_world_roi, double range) {
+  if (!chosen || static_cast<int>(covered.size()) >= params.hold_sway_max) return false;
+  // At the view: the angle between the two lines of sight to the ROI centre, as an arc length.
+  const Eigen::Vector3d a = p_world_cam - p_world_roi, b = p_world_best - p_world_roi;
+  const double along = std::atan2(a.cross(b).norm(), a.dot(b)) * b.norm();
+  if (!(along <= params.hold_sway_near)) {
+    covered_run = 0;  // on the way: what the frames see is not the view's
+    return false;
+  }
+  covered_run = static_cast<double>(n) < params.hold_sway_fraction * static_cast<double>(n_best) ? covered_run + 1 : 0;
+  if (covered_run < params.hold_sway_frames) return false;
+  covered_run = 0;
+  const Eigen::Vector3d kept = p_world_best;
+  const std::size_t kept_n = n_best;
+  covered.push_back(kept);
+  chosen = false;
+  choose(memory, params, map, p_world_roi, range);
+  if (!chosen) {  // no candidate away from the covered views: stay (the attempt counts)
+    chosen = true;
+    p_world_best = kept;
+    n_best = kept_n;
+    return false;
+  }
+  return true;
 }
 
 bool PatienceState::holding(double t, const PersistentParams& params) const {
@@ -587,6 +628,9 @@ PersistentStep persistent_v_c2(const Points& ooi_cam, const Points& obstacles_ca
     state.patience.choose(params.memory ? &state.memory : nullptr, params, params.search ? &state.obstacles : nullptr,
                           p_world_roi, range);
     out.holding = state.patience.chosen;
+    if (out.holding && params.hold_sway)
+      state.patience.leave_if_covered(ooi_cam.size(), p_world_cam, params.memory ? &state.memory : nullptr, params,
+                                      params.search ? &state.obstacles : nullptr, p_world_roi, range);
   }
 
   // 5. The search: re-planned every third frame from the remembered OOI and the obstacle map.

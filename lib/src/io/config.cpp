@@ -76,16 +76,19 @@ void apply_persistent(const YAML::Node& map, const std::string& name, Persistent
                       {"standoff_gain", &p.standoff_gain}, {"upright_gain", &p.upright_gain}, {"limit_avoid_gain", &p.limit_avoid_gain},
                       {"limit_avoid_dead_zone", &p.limit_avoid_dead_zone}, {"clearance", &p.clearance},
                       {"clearance_zone", &p.clearance_zone}, {"clearance_speed", &p.clearance_speed},
-                      {"budget_s", &p.budget_s}, {"hold_gain", &p.hold_gain}, {"hold_servo_gain", &p.hold_servo_gain}, {"hold_bin", &p.hold_bin}, {"hold_axis_radius", &p.hold_axis_radius}, {"search_voxel", &p.search_voxel},
+                      {"budget_s", &p.budget_s}, {"hold_gain", &p.hold_gain}, {"hold_servo_gain", &p.hold_servo_gain},
+                      {"hold_sway_fraction", &p.hold_sway_fraction}, {"hold_sway_radius", &p.hold_sway_radius},
+                      {"hold_sway_near", &p.hold_sway_near}, {"hold_bin", &p.hold_bin}, {"hold_axis_radius", &p.hold_axis_radius}, {"search_voxel", &p.search_voxel},
                       {"search_radius", &p.search_radius}, {"search_max_angle", &p.search_max_angle},
                       {"search_extend", &p.search_extend}, {"search_margin", &p.search_margin},
                       {"search_speed", &p.search_speed}, {"search_gain", &p.search_gain},
                       {"search_band_elevation", &p.search_band_elevation}, {"search_band_min_azimuth", &p.search_band_min_azimuth},
                       {"search_band_step", &p.search_band_step}, {"search_reach", &p.search_reach}, {"search_sweep_margin", &p.search_sweep_margin},
                       {"singular_threshold", &p.singular_threshold}};
-  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"hold_by_length", &p.hold_by_length}, {"hold_by_area", &p.hold_by_area}, {"hold_clear", &p.hold_clear}, {"hold_servo", &p.hold_servo}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}, {"search_band", &p.search_band}, {"search_sweep", &p.search_sweep}, {"limit_avoid_soft", &p.limit_avoid_soft}};
+  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"hold_by_length", &p.hold_by_length}, {"hold_by_area", &p.hold_by_area}, {"hold_clear", &p.hold_clear}, {"hold_servo", &p.hold_servo}, {"hold_sway", &p.hold_sway}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}, {"search_band", &p.search_band}, {"search_sweep", &p.search_sweep}, {"limit_avoid_soft", &p.limit_avoid_soft}};
   const Int ints[] = {{"memory_max_voxels", &p.memory_max_voxels}, {"memory_contradictions", &p.memory_contradictions},
-                      {"search_frames", &p.search_frames}, {"search_rings", &p.search_rings}};
+                      {"search_frames", &p.search_frames}, {"search_rings", &p.search_rings},
+                      {"hold_sway_frames", &p.hold_sway_frames}, {"hold_sway_max", &p.hold_sway_max}};
   std::vector<std::string> seen;
   for (const auto& kv : map) {
     std::string key;

@@ -114,7 +114,8 @@ LoopStep TwoRateLoop::step(double t) {
     if (s.capture_time > held_capture_time_) {
       hold_.set(s.v_c2, s.capture_time);
       held_capture_time_ = s.capture_time;
-      if (s.p_base_hold && !hold_position_) {
+      // A new position (the hold chose again) restarts the servo's ramp; the same one keeps it.
+      if (s.p_base_hold && (!hold_position_ || *s.p_base_hold != *hold_position_)) {
         hold_position_ = s.p_base_hold;
         hold_since_ = s.arrival_time;
       }

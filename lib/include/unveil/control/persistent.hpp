@@ -111,6 +111,18 @@ struct PersistentParams {
   /// frames saw cross the line of sight at other moments then counts against a view that one
   /// frame saw clear. Needs search.
   bool hold_clear = false;
+  /// Leave a held view that the frames at it see covered (a leaf that sways across its line of
+  /// sight for part of each swing): once the camera is within hold_sway_near of the held view
+  /// (along the ROI sphere), hold_sway_frames frames in a row with fewer than hold_sway_fraction
+  /// of the OOI points the view saw mark it covered, and the hold chooses again among the
+  /// candidates farther than hold_sway_radius from every covered view (at most hold_sway_max
+  /// views are marked covered; with no candidate left the hold keeps the view). Needs patience.
+  bool hold_sway = false;
+  double hold_sway_fraction = 0.2;  ///< share of the view's OOI count below which a frame is covered
+  int hold_sway_frames = 10;        ///< covered frames in a row that leave the view (0.67 s at 15 fps)
+  double hold_sway_radius = 0.05;   ///< [m] candidates this near a covered view are not chosen
+  int hold_sway_max = 2;            ///< views marked covered at most
+  double hold_sway_near = 0.02;     ///< [m] the camera is at the view (its distance along the sphere)
   double hold_bin = 0.001;          ///< [m] bin along the axis (a row of the image is 0.44 mm at 0.4 m)
   double hold_axis_radius = 0.015;  ///< [m] OOI points farther from the axis do not count
   // 5. Search along the ROI sphere.
@@ -283,8 +295,17 @@ struct PatienceState {
   /// over both.
   /// With params.hold_clear and a map, each score is weighed by the share of the memory's voxels
   /// a camera at the view, looking at p_world_roi, would see past the map (within `range`).
+  /// Candidates within hold_sway_radius of a view in `covered` are not chosen (hold_sway).
   void choose(const OoiMemory* memory, const PersistentParams& params = {}, const ObstacleMap* map = nullptr,
               const Eigen::Vector3d& p_world_roi = Eigen::Vector3d::Zero(), double range = 0.0);
+  std::size_t n_best = 0;              ///< OOI points the chosen view saw
+  std::vector<Eigen::Vector3d> covered;  ///< camera positions of the views left as covered (hold_sway)
+  int covered_run = 0;                 ///< covered frames in a row at the held view
+  /// hold_sway: counts a frame with n OOI points from p_world_cam while holding and, when the
+  /// held view is covered, chooses again (the arguments of choose()). True when the view changed.
+  bool leave_if_covered(std::size_t n, const Eigen::Vector3d& p_world_cam, const OoiMemory* memory,
+                        const PersistentParams& params, const ObstacleMap* map, const Eigen::Vector3d& p_world_roi,
+                        double range);
 };
 
 /// Obstacle points of the last search_frames frames, voxelised in the world frame (addition 5).

@@ -66,8 +66,9 @@ struct TwoRateLoopParams {
   /// carries a hold position has arrived, v_c1 also moves the camera towards that position (base
   /// frame) every cycle from the current pose, hold_servo_gain (p_hold - p_cam), tangential to the
   /// ROI sphere when standoff_depth > 0, at most hold_servo_speed, a cap that ramps up from 0 over
-  /// hold_servo_ramp after the arrival. Like eq. (3) it is a function of the pose and is not
-  /// filtered; through the low-pass of v_c2 (tau = 0.4 s) a pull of more than about 1 /s rings.
+  /// hold_servo_ramp after the arrival of each new position. Like eq. (3) it is a function of the
+  /// pose and is not filtered; through the low-pass of v_c2 (tau = 0.4 s) a pull of more than about
+  /// 1 /s rings.
   double hold_servo_gain = 2.5;   ///< [1/s]
   double hold_servo_speed = 0.3;  ///< [m/s]
   double hold_servo_ramp = 0.5;   ///< [s]
@@ -107,7 +108,8 @@ class TwoRateLoop {
   /// the held one only if its capture is newer. Returns false (and drops it) when the times are not
   /// finite or arrival_time < capture_time. `p_base_hold`, when set, is the hold's position (base
   /// frame) that the servo of TwoRateLoopParams::hold_servo_gain pulls the camera to once this
-  /// sample is taken; the first one taken stays.
+  /// sample is taken; a later sample with another position (the hold chose another view) moves it
+  /// there and restarts the ramp.
   bool submit_v_c2(const Twist& v_c2, double capture_time, double arrival_time,
                    const std::optional<Eigen::Vector3d>& p_base_hold = std::nullopt);
   /// The hold's position the servo pulls to (unset until a sample carrying one was taken).
