@@ -151,6 +151,39 @@ TEST_CASE("replay --controller persistent-unveil: frames in order, shards concat
   }
 }
 
+TEST_CASE("replay --controller persistent-unveil: hold_world is the held view, a recorded camera position", "[replay]") {
+  // The sweep file holds the servo: once the hold begins, each line names the held view's camera
+  // position, which is the position of a frame recorded before the hold; before it, null.
+  const std::string dir = test::temp_dir() + "/run";
+  const std::string cfg = test::source_path("data/config/persistent-sweep.yaml");
+  const auto live = test::run_unveil("vine --duration 8 --no-figures --quiet --config '" + cfg + "' --out '" + dir + "'");
+  INFO(live.err);
+  REQUIRE(live.exit_code == 0);
+  const auto r = test::run_unveil("replay '" + dir + "' --controller persistent-unveil --config '" + cfg + "'");
+  INFO(r.err);
+  REQUIRE(r.exit_code == 0);
+  const auto lines = test::json_lines(r.out);
+  const Recording rec = read_recording(dir);
+  std::vector<Eigen::Vector3d> seen;  // camera positions of the frames so far
+  std::size_t held = 0;
+  for (const auto& j : lines) {
+    const auto it = std::find_if(rec.frames.begin(), rec.frames.end(),
+                                 [&](const auto& f) { return f.index == j.at("frame").get<int>(); });
+    REQUIRE(it != rec.frames.end());
+    seen.push_back(it->p_world_cam);
+    INFO("frame " << j.at("frame"));
+    CHECK(j.at("hold_world").is_null() == !j.at("holding").get<bool>());
+    if (j.at("hold_world").is_null()) continue;
+    ++held;
+    const Eigen::Vector3d p(j.at("hold_world")[0].get<double>(), j.at("hold_world")[1].get<double>(),
+                            j.at("hold_world")[2].get<double>());
+    double nearest = 1e9;
+    for (const auto& q : seen) nearest = std::min(nearest, (q - p).norm());
+    CHECK(nearest < 1e-6);
+  }
+  CHECK(held > 10);
+}
+
 TEST_CASE("replay: a corrupt and a missing frame are reported by name and skipped", "[replay]") {
   const std::string dir = test::temp_dir() + "/run";
   fs::copy(test::source_path("data/vine_run"), dir, fs::copy_options::recursive);

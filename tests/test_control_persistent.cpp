@@ -511,6 +511,10 @@ TEST_CASE("hold_servo hands the held view to the loop and leaves the pull out of
   PersistentParams bad;
   bad.hold_servo_gain = 0.0;
   CHECK(bad.validate().find("hold_servo_gain") != std::string::npos);
+  bad = PersistentParams{};
+  bad.hold_servo = true;
+  bad.patience = false;
+  CHECK(bad.validate().find("hold_servo = true: needs patience") != std::string::npos);
 }
 
 TEST_CASE("hold_sway leaves a held view that the frames at it see covered", "[control][persistent]") {

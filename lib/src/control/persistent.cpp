@@ -64,6 +64,7 @@ std::string PersistentParams::validate() const {
     return invalid_field("hold_sway_radius", hold_sway_radius, "finite and >= 0");
   if (hold_sway_max < 0) return invalid_field("hold_sway_max", hold_sway_max, "at least 0");
   if (!pos(hold_sway_near)) return invalid_field("hold_sway_near", hold_sway_near, "finite and positive");
+  if (hold_servo && !patience) return "hold_servo = true: needs patience true";
   if (hold_sway && !patience) return "hold_sway = true: needs patience true";
   return {};
 }

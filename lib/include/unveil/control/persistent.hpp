@@ -95,6 +95,7 @@ struct PersistentParams {
   /// pull out of v_c2, and the loop moves the camera there from the arm's current pose at
   /// hold_servo_gain, at most search_speed, unfiltered like eq. (3). Through the low-pass the
   /// return from a view 0.3 m away takes 4-5 s at hold_gain 0.8; the servo at 2.5 /s about 2 s.
+  /// Needs patience.
   bool hold_servo = false;
   double hold_servo_gain = 2.5;  ///< [1/s]
   /// Score the candidate views of the hold by the length of the stalk they saw: the number of
