@@ -236,8 +236,7 @@ int run_persistent(const Options& o, const sim::Recording& rec, const sim::VineP
       j["searching"] = ps.searching;
       j["holding"] = ps.holding;
       // With hold_servo: the held view's camera position (world frame) the loop pulls the camera to.
-      j["hold_world"] = ps.p_world_hold ? nlohmann::json::array({ps.p_world_hold->x(), ps.p_world_hold->y(), ps.p_world_hold->z()})
-                                        : nlohmann::json();
+      j["hold_world"] = ps.p_world_hold ? vec_json(*ps.p_world_hold) : nlohmann::json();
       std::cout << j.dump() << '\n' << std::flush;
     } catch (const std::exception& e) {
       ++failed;

@@ -379,15 +379,11 @@ bool PatienceState::leave_if_covered(std::size_t n, const Eigen::Vector3d& p_wor
   covered_run = static_cast<double>(n) < params.hold_sway_fraction * static_cast<double>(n_best) ? covered_run + 1 : 0;
   if (covered_run < params.hold_sway_frames) return false;
   covered_run = 0;
-  const Eigen::Vector3d kept = p_world_best;
-  const std::size_t kept_n = n_best;
-  covered.push_back(kept);
+  covered.push_back(p_world_best);
   chosen = false;
-  choose(memory, params, map, p_world_roi, range);
+  choose(memory, params, map, p_world_roi, range);  // leaves p_world_best and n_best when no view is left
   if (!chosen) {  // no candidate away from the covered views: stay (the attempt counts)
     chosen = true;
-    p_world_best = kept;
-    n_best = kept_n;
     return false;
   }
   return true;
