@@ -55,8 +55,6 @@ std::string fmt(double v) {
   return buf;
 }
 
-nlohmann::json vec3(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
-
 /// The figure script: $UNVEIL_SIM_FIGURES, else apps/plots/sim_figures.py next to this source.
 std::string figure_script() {
   if (const char* env = std::getenv("UNVEIL_SIM_FIGURES")) return env;
@@ -184,12 +182,12 @@ nlohmann::json figure_scene_json(const Setup& st, std::uint64_t fig_index) {
   g["scene"] = fig_index;
   g["controller"] = controller_name(st.controller);
   g["visibility_radius"] = sc.visibility_radius;
-  g["roi_centre"] = vec3(sc.p_world_roi);
+  g["roi_centre"] = vec_json(sc.p_world_roi);
   g["roi_radius"] = sc.roi_radius;
   g["obstacles"] = nlohmann::json::array();
-  for (const auto& p : sc.p_world_obstacles) g["obstacles"].push_back(vec3(p));
+  for (const auto& p : sc.p_world_obstacles) g["obstacles"].push_back(vec_json(p));
   g["ooi"] = nlohmann::json::array();
-  for (const auto& p : sc.p_world_ooi) g["ooi"].push_back(vec3(p));
+  for (const auto& p : sc.p_world_ooi) g["ooi"].push_back(vec_json(p));
   g["initial_visible_mask"] = initial_mask;
   g["final_visible_mask"] = final_mask;
   g["initial_visible"] = fr.initial_visible;
