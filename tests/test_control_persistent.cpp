@@ -808,3 +808,26 @@ TEST_CASE("the shipped sweep configuration is the arc file with the sweep and th
   CHECK(sweep.singular_threshold == arc.singular_threshold);
   CHECK(sweep.limit_avoid_soft == arc.limit_avoid_soft);
 }
+
+TEST_CASE("limit_resolve's YAML keys reach PersistentParams and are validated", "[control][persistent]") {
+  unveil::ControlParams cp;
+  PersistentParams p;
+  unveil::apply_control_yaml_text(
+      "persistent: {limit_resolve: true, limit_resolve_roll_weight: 0.3, limit_resolve_length: 0.2}\n", "c.yaml", cp,
+      nullptr, &p);
+  CHECK(p.limit_resolve);
+  CHECK(p.limit_resolve_roll_weight == 0.3);
+  CHECK(p.limit_resolve_length == 0.2);
+  const PersistentParams d;
+  CHECK_FALSE(d.limit_resolve);  // off unless a file sets it
+  CHECK(d.limit_resolve_roll_weight == unveil::StepperParams{}.limit_resolve_roll_weight);
+  CHECK(d.limit_resolve_length == unveil::StepperParams{}.limit_resolve_length);
+  PersistentParams bad;
+  bad.limit_resolve_roll_weight = -0.1;
+  CHECK(bad.validate().find("limit_resolve_roll_weight") != std::string::npos);
+  bad = PersistentParams{};
+  bad.limit_resolve_length = 0.0;
+  CHECK(bad.validate().find("limit_resolve_length") != std::string::npos);
+  CHECK_THROWS_WITH(unveil::apply_control_yaml_text("persistent: {limit_resolve: 2}\n", "c.yaml", cp, nullptr, &p),
+                    Catch::Contains("limit_resolve"));
+}

@@ -1,5 +1,6 @@
 // Stepper: first-order motion of the camera, bounded q_dot at singularities, uniform speed
-// scaling, position limits, non-finite input and stale v_c2.
+// scaling, position limits and the second solve of the other joints at one (limit_resolve),
+// non-finite input and stale v_c2.
 #include <Eigen/Dense>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -46,6 +47,34 @@ StepperParams unlimited_speed() {
   StepperParams p;
   p.max_joint_speed.setConstant(1e9);
   return p;
+}
+
+/// 20 random walks of 1500 steps of 10 ms with random twists of size 2 from random joint states:
+/// every step inside [q_min + margin, q_max - margin] and within the speed limits. Returns the
+/// number of steps that stopped a joint at a limit.
+int random_walks_at_limit(const Stepper& stepper, unsigned seed) {
+  const StepperParams& p = stepper.params();
+  const JointVector lo = p.q_min.array() + p.limit_margin, hi = p.q_max.array() - p.limit_margin;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  int limited = 0;
+  for (int walk = 0; walk < 20; ++walk) {
+    JointVector q;
+    for (int i = 0; i < 6; ++i) q(i) = lo(i) + (hi(i) - lo(i)) * u01(rng);
+    const Twist u = random_unit_twist(rng) * 2.0;
+    for (int k = 0; k < 1500; ++k) {
+      const StepResult r = stepper.step(q, u, 0.01);
+      REQUIRE(r.status != StepStatus::invalid);
+      for (int i = 0; i < 6; ++i) {
+        REQUIRE(r.q(i) <= hi(i));
+        REQUIRE(r.q(i) >= lo(i));
+        REQUIRE(std::abs(r.qdot(i)) <= p.max_joint_speed(i) * (1 + 1e-12));
+      }
+      limited += r.at_limit ? 1 : 0;
+      q = r.q;
+    }
+  }
+  return limited;
 }
 }  // namespace
 
@@ -171,7 +200,6 @@ TEST_CASE("robot stepper: speed scaling keeps the direction and respects the lim
 TEST_CASE("robot stepper: position limits are never crossed", "[robot]") {
   const StepperParams p;
   const Stepper stepper(Ur5e(), p);
-  const JointVector lo = p.q_min.array() + p.limit_margin;
   const JointVector hi = p.q_max.array() - p.limit_margin;
 
   SECTION("driving the base joint into its limit stops it exactly at the margin") {
@@ -196,25 +224,7 @@ TEST_CASE("robot stepper: position limits are never crossed", "[robot]") {
     CHECK(q(0) == hi(0));  // parked on the bound, not past it
   }
   SECTION("random walks with large twists stay inside [q_min + margin, q_max - margin]") {
-    std::mt19937 rng(17);
-    std::uniform_real_distribution<double> u01(0.0, 1.0);
-    int limited = 0;
-    for (int walk = 0; walk < 20; ++walk) {
-      JointVector q;
-      for (int i = 0; i < 6; ++i) q(i) = lo(i) + (hi(i) - lo(i)) * u01(rng);
-      const Twist u = random_unit_twist(rng) * 2.0;
-      for (int k = 0; k < 1500; ++k) {
-        const StepResult r = stepper.step(q, u, 0.01);
-        REQUIRE(r.status != StepStatus::invalid);
-        for (int i = 0; i < 6; ++i) {
-          REQUIRE(r.q(i) <= hi(i));
-          REQUIRE(r.q(i) >= lo(i));
-        }
-        limited += r.at_limit ? 1 : 0;
-        q = r.q;
-      }
-    }
-    CHECK(limited > 0);  // the walks did reach limits
+    CHECK(random_walks_at_limit(stepper, 17) > 0);  // the walks did reach limits
   }
   SECTION("inside the margin band only motion back inside is allowed") {
     JointVector q = kWork;
@@ -289,5 +299,76 @@ TEST_CASE("robot stepper: a stale v_c2 is dropped after the timeout", "[robot]")
     const StepResult fresh = stepper.step(kWork, v_c1, v_c2, 0.05, 0.002);
     CHECK(!fresh.stopped);
     CHECK(fresh.qdot.norm() > 0.0);
+  }
+}
+
+TEST_CASE("robot stepper: limit_resolve solves the other joints again for a joint stopped at its limit", "[robot]") {
+  StepperParams p;
+  p.limit_resolve = true;
+  const StepperParams off;  // the same limits, without the second solve
+  JointVector q = kWork;
+  const double hi3 = p.q_max(3) - p.limit_margin;
+  q(3) = hi3;  // wrist 1 parked on its upper bound
+  const Stepper on(Ur5e(), p), plain(Ur5e(), off);
+  const unveil::Jacobian6 J = on.model().jacobian_cam(q);
+  // A twist whose exact joint motion presses wrist 1 into the bound.
+  const Twist u = J * jv(0.10, -0.05, 0.08, 0.30, 0.04, -0.06);
+  const double dt = 0.002;
+
+  SECTION("the free joints are the weighted least-squares solution for u") {
+    StepperParams fast = unlimited_speed();  // the solve itself, before the speed scaling
+    fast.limit_resolve = true;
+    for (double weight : {0.1, 0.0, 1.0}) {
+      INFO("roll weight " << weight);
+      fast.limit_resolve_roll_weight = weight;
+      const StepResult r = Stepper(Ur5e(), fast).step(q, u, dt);
+      REQUIRE(r.status == StepStatus::at_limit);
+      CHECK(r.limited_joints == (1u << 3));
+      CHECK(r.qdot(3) == 0.0);
+      CHECK(r.q(3) == hi3);
+      // Oracle: the 6 x 5 weighted problem solved by SVD (kWork is far from a singularity, so the
+      // stepper's damping is the 1e-9 floor alone).
+      Twist w = Twist::Ones();
+      w.head<3>().setConstant(1.0 / fast.limit_resolve_length);  // 0.1 m: a translation weighs 10 times
+      w(5) = weight;
+      Eigen::Matrix<double, 6, 5> A;
+      for (int k = 0, i = 0; i < 6; ++i)
+        if (i != 3) A.col(k++) = w.asDiagonal() * J.col(i);
+      const Eigen::Matrix<double, 5, 1> x =
+          A.jacobiSvd(Eigen::ComputeFullU | Eigen::ComputeFullV).solve(Twist(w.asDiagonal() * u));
+      for (int k = 0, i = 0; i < 6; ++i)
+        if (i != 3) CHECK(r.qdot(i) == Approx(x(k++)).margin(1e-6));
+      if (weight == 0.0) {  // five joints for the five components other than the roll: all given
+        const Twist got = J * r.qdot;
+        for (int c = 0; c < 5; ++c) CHECK(got(c) == Approx(u(c)).margin(1e-6));
+      }
+    }
+  }
+  SECTION("the camera's translation and pointing come closer to u than without it") {
+    const Twist got_on = J * on.step(q, u, dt).qdot, got_off = J * plain.step(q, u, dt).qdot;
+    // The error in the camera's translation (per limit_resolve_length) and pointing, the roll left out.
+    Eigen::Matrix<double, 5, 1> w5 = Eigen::Matrix<double, 5, 1>::Ones();
+    w5.head<3>().setConstant(1.0 / p.limit_resolve_length);
+    const double err_on = w5.cwiseProduct((got_on - u).head<5>()).norm();
+    const double err_off = w5.cwiseProduct((got_off - u).head<5>()).norm();
+    CHECK(err_on < 0.5 * err_off);
+    CHECK((got_on - u).head<3>().norm() < (got_off - u).head<3>().norm());
+    // Off, the other joints keep the velocities of the unconstrained solve.
+    const StepResult r_off = plain.step(q, u, dt);
+    const JointVector full = plain.dls_qdot(q, u);
+    for (int i = 0; i < 6; ++i)
+      if (i != 3) CHECK(r_off.qdot(i) == Approx(full(i)).margin(1e-12));
+  }
+  SECTION("random walks with large twists stay inside the bounds and the speed limits") {
+    CHECK(random_walks_at_limit(Stepper(Ur5e(), p), 23) > 0);
+  }
+  SECTION("the roll weight is validated") {
+    p.limit_resolve_roll_weight = 1.5;
+    CHECK_THAT(p.validate(), Catch::Contains("limit_resolve_roll_weight") && Catch::Contains("1.5"));
+    p.limit_resolve_roll_weight = kNaN;
+    CHECK_THAT(p.validate(), Catch::Contains("limit_resolve_roll_weight"));
+    p.limit_resolve_roll_weight = 0.1;
+    p.limit_resolve_length = 0.0;
+    CHECK_THAT(p.validate(), Catch::Contains("limit_resolve_length"));
   }
 }

@@ -1,7 +1,8 @@
 // `unveil vine-bench` and lib/include/unveil/sim/vine_bench.hpp: the same results for any --jobs,
 // shard CSVs that concatenate to the whole run's, per-scene flags that follow their definitions,
 // last-second camera speeds against the joint rates through the camera Jacobian, the ceiling's
-// search against its definition, and one-line errors on bad input.
+// search against its definition, one-line errors on bad input, and a camera at a joint limit
+// that settles with limit_resolve.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
@@ -11,6 +12,8 @@
 #include <sstream>
 
 #include "support.hpp"
+#include "unveil/io/config.hpp"
+#include "unveil/robot/stepper.hpp"
 #include "unveil/robot/ur5e.hpp"
 #include "unveil/sim/paper_sim.hpp"
 #include "unveil/sim/vine_bench.hpp"
@@ -384,4 +387,27 @@ TEST_CASE("vine-bench: a scene whose approach start the arm cannot reach is coun
   REQUIRE(cells.size() == header.size());
   REQUIRE(header[header.size() - 2] == "start_reachable");
   CHECK(cells[cells.size() - 2] == "0");
+}
+
+TEST_CASE("vine-bench: limit_resolve lets a camera that holds a view with wrist 1 at its limit settle", "[vine-bench]") {
+  // Seed 2026 with the sweep file: the hold begins with wrist 1 (q4) on its upper bound. The
+  // stepper stops q4 and keeps the other joints' velocities, so the servo's pull toward the held
+  // view turns the camera about its axis (wrist 3 at 0.07 rad/s to the end) instead of moving it;
+  // with the other joints solved again the camera reaches the view and stops.
+  VineBenchParams p;
+  p.controller = VineController::persistent;
+  ControlParams unused;
+  apply_control_yaml(test::source_path("data/config/persistent-sweep.yaml"), unused, nullptr, &p.persistent);
+  p.persistent.limit_resolve = false;
+  const VineBenchScene before = run_vine_bench_scene(2026, p);
+  p.persistent.limit_resolve = true;
+  const VineBenchScene after = run_vine_bench_scene(2026, p);
+  CHECK(before.min_limit_margin_rad == Approx(StepperParams{}.limit_margin));  // a joint on its bound
+  CHECK(after.min_limit_margin_rad == Approx(StepperParams{}.limit_margin));
+  CHECK_FALSE(before.settled);
+  CHECK(before.last_second_angular_rad_s > p.thresholds.settled_angular_rad_s);
+  CHECK(after.settled);
+  CHECK(after.on_boundary_centred);
+  CHECK(after.unveiled);
+  CHECK(after.limits_ok);
 }

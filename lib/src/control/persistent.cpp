@@ -28,6 +28,9 @@ std::string PersistentParams::validate() const {
     return invalid_field("limit_avoid_dead_zone", limit_avoid_dead_zone, "finite and >= 0");
   if (!(singular_threshold >= 1e-4 && singular_threshold <= 1.0))
     return invalid_field("singular_threshold", singular_threshold, "in [1e-4, 1]");
+  if (!(limit_resolve_roll_weight >= 0.0 && limit_resolve_roll_weight <= 1.0))
+    return invalid_field("limit_resolve_roll_weight", limit_resolve_roll_weight, "in [0, 1]");
+  if (!pos(limit_resolve_length)) return invalid_field("limit_resolve_length", limit_resolve_length, "finite and positive");
   if (!pos(clearance)) return invalid_field("clearance", clearance, "finite and positive");
   if (!(std::isfinite(clearance_zone) && clearance_zone > clearance))
     return invalid_field("clearance_zone", clearance_zone, "finite and greater than clearance");

@@ -84,8 +84,10 @@ void apply_persistent(const YAML::Node& map, const std::string& name, Persistent
                       {"search_speed", &p.search_speed}, {"search_gain", &p.search_gain},
                       {"search_band_elevation", &p.search_band_elevation}, {"search_band_min_azimuth", &p.search_band_min_azimuth},
                       {"search_band_step", &p.search_band_step}, {"search_reach", &p.search_reach}, {"search_sweep_margin", &p.search_sweep_margin},
-                      {"singular_threshold", &p.singular_threshold}};
-  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"hold_by_length", &p.hold_by_length}, {"hold_by_area", &p.hold_by_area}, {"hold_clear", &p.hold_clear}, {"hold_servo", &p.hold_servo}, {"hold_sway", &p.hold_sway}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}, {"search_band", &p.search_band}, {"search_sweep", &p.search_sweep}, {"limit_avoid_soft", &p.limit_avoid_soft}};
+                      {"singular_threshold", &p.singular_threshold},
+                      {"limit_resolve_roll_weight", &p.limit_resolve_roll_weight},
+                      {"limit_resolve_length", &p.limit_resolve_length}};
+  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"hold_by_length", &p.hold_by_length}, {"hold_by_area", &p.hold_by_area}, {"hold_clear", &p.hold_clear}, {"hold_servo", &p.hold_servo}, {"hold_sway", &p.hold_sway}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}, {"search_band", &p.search_band}, {"search_sweep", &p.search_sweep}, {"limit_avoid_soft", &p.limit_avoid_soft}, {"limit_resolve", &p.limit_resolve}};
   const Int ints[] = {{"memory_max_voxels", &p.memory_max_voxels}, {"memory_contradictions", &p.memory_contradictions},
                       {"search_frames", &p.search_frames}, {"search_rings", &p.search_rings},
                       {"hold_sway_frames", &p.hold_sway_frames}, {"hold_sway_max", &p.hold_sway_max}};

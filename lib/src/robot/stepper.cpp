@@ -30,6 +30,27 @@ void settle_status(StepResult& r) {
   else if (r.scaled) r.status = StepStatus::scaled;
   else r.status = StepStatus::ok;
 }
+
+/// Position limits with a margin: a joint not in `skip` whose motion would cross lo/hi stops at
+/// the bound (or stays put when it is already beyond it); motion back inside is free. Never
+/// integrated past. Returns the joints stopped.
+std::uint8_t stop_at_limits(const StepperParams& p, const JointVector& q, double dt, std::uint8_t skip, JointVector& qdot) {
+  std::uint8_t stopped = 0;
+  for (int i = 0; i < 6; ++i) {
+    if (skip & (1u << i)) continue;
+    const double lo = p.q_min(i) + p.limit_margin;
+    const double hi = p.q_max(i) - p.limit_margin;
+    const double next = q(i) + qdot(i) * dt;
+    if (qdot(i) > 0.0 && next > hi) {
+      qdot(i) = q(i) < hi ? (hi - q(i)) / dt : 0.0;
+      stopped |= static_cast<std::uint8_t>(1u << i);
+    } else if (qdot(i) < 0.0 && next < lo) {
+      qdot(i) = q(i) > lo ? (lo - q(i)) / dt : 0.0;
+      stopped |= static_cast<std::uint8_t>(1u << i);
+    }
+  }
+  return stopped;
+}
 }  // namespace
 
 std::string StepperParams::validate() const {
@@ -47,6 +68,10 @@ std::string StepperParams::validate() const {
     return invalid_field("singular_threshold", singular_threshold, "finite and positive");
   if (!std::isfinite(damping_max) || damping_max <= 0.0) return invalid_field("damping_max", damping_max, "finite and positive");
   if (std::isnan(v_c2_timeout) || v_c2_timeout <= 0.0) return invalid_field("v_c2_timeout", v_c2_timeout, "positive");
+  if (!(limit_resolve_roll_weight >= 0.0 && limit_resolve_roll_weight <= 1.0))
+    return invalid_field("limit_resolve_roll_weight", limit_resolve_roll_weight, "in [0, 1]");
+  if (!(limit_resolve_length > 0.0 && std::isfinite(limit_resolve_length)))
+    return invalid_field("limit_resolve_length", limit_resolve_length, "finite and positive");
   return {};
 }
 
@@ -121,20 +146,9 @@ StepResult Stepper::step(const JointVector& q, const Twist& u_c, double dt) cons
   r.scale = scale;
   r.scaled = scale < 1.0;
 
-  // Position limits with a margin: a joint whose motion would cross lo/hi stops at the bound
-  // (or stays put when it is already beyond it); motion back inside is free. Never integrated past.
-  for (int i = 0; i < 6; ++i) {
-    const double lo = params_.q_min(i) + params_.limit_margin;
-    const double hi = params_.q_max(i) - params_.limit_margin;
-    const double next = q(i) + qdot(i) * dt;
-    if (qdot(i) > 0.0 && next > hi) {
-      qdot(i) = q(i) < hi ? (hi - q(i)) / dt : 0.0;
-      r.limited_joints |= static_cast<std::uint8_t>(1u << i);
-    } else if (qdot(i) < 0.0 && next < lo) {
-      qdot(i) = q(i) > lo ? (lo - q(i)) / dt : 0.0;
-      r.limited_joints |= static_cast<std::uint8_t>(1u << i);
-    }
-  }
+  r.limited_joints = stop_at_limits(params_, q, dt, 0, qdot);
+  if (params_.limit_resolve && r.limited_joints != 0)
+    resolve_at_limits(q, scale * u_c, r.damping * r.damping, dt, qdot, r.limited_joints);
   r.at_limit = r.limited_joints != 0;
   r.qdot = qdot;
   r.q = q + qdot * dt;
@@ -148,6 +162,37 @@ StepResult Stepper::step(const JointVector& q, const Twist& u_c, double dt) cons
   }
   settle_status(r);
   return r;
+}
+
+void Stepper::resolve_at_limits(const JointVector& q, const Twist& u, double lambda2, double dt, JointVector& qdot,
+                                std::uint8_t& limited) const {
+  // min |W (J_F qdot_F - (u - J_L qdot_L))|^2 + (lambda^2 + 1e-9) |qdot_F|^2 over the free joints F,
+  // L the stopped ones, W = diag(1/l, 1/l, 1/l, 1, 1, roll weight), l = limit_resolve_length:
+  // damped like the full solve.
+  const Jacobian6 J = model_.jacobian_cam(q);
+  Twist w = Twist::Ones();
+  w(5) = params_.limit_resolve_roll_weight;
+  w.head<3>().setConstant(1.0 / params_.limit_resolve_length);
+  for (int pass = 0; pass < 6; ++pass) {
+    int free[6], nf = 0;
+    Twist rest = u;
+    for (int i = 0; i < 6; ++i) {
+      if (limited & (1u << i)) rest -= J.col(i) * qdot(i);
+      else free[nf++] = i;
+    }
+    if (nf == 0) return;
+    Eigen::MatrixXd JF(6, nf);
+    for (int k = 0; k < nf; ++k) JF.col(k) = w.asDiagonal() * J.col(free[k]);
+    const Eigen::MatrixXd A = JF.transpose() * JF + (lambda2 + 1e-9) * Eigen::MatrixXd::Identity(nf, nf);
+    Eigen::VectorXd x = A.ldlt().solve(JF.transpose() * (w.asDiagonal() * rest));
+    double s = 1.0;  // the free joints' speed limits, one factor for all of them
+    for (int k = 0; k < nf; ++k)
+      if (std::abs(x(k)) > params_.max_joint_speed(free[k])) s = std::min(s, params_.max_joint_speed(free[k]) / std::abs(x(k)));
+    for (int k = 0; k < nf; ++k) qdot(free[k]) = s * x(k);
+    const std::uint8_t newly = stop_at_limits(params_, q, dt, limited, qdot);
+    if (newly == 0) return;
+    limited |= newly;
+  }
 }
 
 StepResult Stepper::step(const JointVector& q, const Twist& v_c1, const Twist& v_c2, double v_c2_age,

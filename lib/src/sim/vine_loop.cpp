@@ -387,6 +387,9 @@ TwoRateLoopParams VineRun::loop_params(const VineScene& scene, const VineLoopCon
     lp.hold_servo_speed = pers.search_speed;
     lp.stepper.singular_threshold = pers.singular_threshold;
     lp.stepper.damping_max = pers.singular_threshold;
+    lp.stepper.limit_resolve = pers.limit_resolve;
+    lp.stepper.limit_resolve_roll_weight = pers.limit_resolve_roll_weight;
+    lp.stepper.limit_resolve_length = pers.limit_resolve_length;
   }
   return lp;
 }

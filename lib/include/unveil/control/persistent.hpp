@@ -79,6 +79,14 @@ struct PersistentParams {
   /// singularity (q5 = 0 or pi): there 0.04 damps the camera's motion along its optical axis to a
   /// stall, off the ROI boundary, or to a crawl.
   double singular_threshold = 0.04;
+  /// The arm's inverse at a joint limit (StepperParams' limit_resolve and its roll weight): with
+  /// a joint stopped at its limit the other five are solved again for the camera twist, the roll
+  /// about the optical axis given up first. Off: the stopped joint's share of the twist is lost,
+  /// and a camera holding a view with wrist 1 at its limit turns about its axis instead of
+  /// reaching the view.
+  bool limit_resolve = false;
+  double limit_resolve_roll_weight = 0.1;
+  double limit_resolve_length = 0.1;  ///< [m] a translation of this per second weighs as 1 rad/s
   double clearance = 0.06;         ///< no obstacle point nearer than this [m]
   double clearance_zone = 0.12;    ///< obstacle points nearer than this push the camera away [m]
   double clearance_speed = 0.15;   ///< push at the clearance distance [m/s]

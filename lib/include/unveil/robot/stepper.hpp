@@ -2,7 +2,9 @@
 /// The UR5e kinematic stepper: q_dot = J^+(q) u_c (Section III and VI of the paper), with the
 /// safety a real arm needs around it (MoveIt Servo and ur_rtde are the references for behaviour):
 /// damped least squares near singularities, one speed-scaling factor for all joints, position
-/// limits with a margin, rejection of non-finite input, and dropping a stale v_c2.
+/// limits with a margin (optionally the other joints solved again for what a stopped one no
+/// longer gives: StepperParams::limit_resolve), rejection of non-finite input, and dropping a
+/// stale v_c2.
 /// No exceptions on this path: every call returns a StepResult with a status.
 #pragma once
 #include <cstdint>
@@ -39,6 +41,18 @@ struct StepperParams {
   double v_c2_timeout = 0.2;
   /// What happens when v_c2 is stale.
   StalePolicy stale_policy = StalePolicy::continue_on_v_c1;
+  /// With joints stopped at a position limit, solve the other joints again for the twist the
+  /// stopped ones no longer give (false: the stopped joints' share of u_c is lost, and the
+  /// camera moves along whatever the other joints' unchanged velocities give).
+  bool limit_resolve = false;
+  /// Weight of the roll about the optical axis (the twist's last row) in that solve, in [0, 1]:
+  /// with one joint stopped, five cannot give all six components, and the roll, which eq. (3)
+  /// leaves free, is the one given up first.
+  double limit_resolve_roll_weight = 0.1;
+  /// In that solve a translation of this length per second weighs as much as a rotation of 1
+  /// rad/s [m]: 0.1 m holds the camera's distance from a ROI 0.4 m away, where the same turn
+  /// moves the view 4 times as far as its translation would.
+  double limit_resolve_length = 0.1;
 
   /// Empty when usable; otherwise one line naming the field and the bad value.
   std::string validate() const;
@@ -96,6 +110,12 @@ class Stepper {
   JointVector dls_qdot(const JointVector& q, const Twist& u_c, StepResult* diag = nullptr) const;
 
  private:
+  /// limit_resolve: qdot of the joints not in `limited` solved again for u less the stopped
+  /// joints' part, scaled to the speed limits and stopped at the position limits (a joint newly
+  /// stopped joins `limited`, and the others are solved again).
+  void resolve_at_limits(const JointVector& q, const Twist& u, double lambda2, double dt, JointVector& qdot,
+                         std::uint8_t& limited) const;
+
   Ur5e model_;
   StepperParams params_;
   std::string params_error_;
