@@ -797,6 +797,10 @@ TEST_CASE("the shipped sweep configuration is the arc file with the sweep and th
   CHECK_FALSE(arc.hold_servo);
   CHECK(sweep.budget_s == 5.0);
   CHECK(arc.budget_s == 4.0);
+  CHECK(sweep.limit_resolve);
+  CHECK_FALSE(arc.limit_resolve);
+  CHECK(sweep.hold_sway);
+  CHECK_FALSE(arc.hold_sway);
   // The fields the arc file sets, as there.
   sweep.search_sweep = arc.search_sweep;
   sweep.search_sweep_margin = arc.search_sweep_margin;

@@ -1,5 +1,5 @@
 # persistent-unveil sweeping the level arc around the row (docs/controller.md, "The sweep along
-# the arc" and "The hold against swaying leaves"): the arc file's settings
+# the arc", "The hold against swaying leaves" and "The arm at a joint limit"): the arc file's settings
 # (data/config/persistent-arc.yaml), and instead of the planned search the camera, once on the ROI
 # boundary, travels along the arc at the ROI centre's height to its end on the side the arm
 # reaches farther (out to 83 degrees, within 0.7 m of the arm's shoulder), until a joint comes
@@ -8,6 +8,10 @@
 # obstacles of the last 60 frames, and the robot cycle pulls the camera there from the arm's
 # current pose (2.5 /s, unfiltered). The hold begins 5 s after the first detection (4 s in the
 # arc file): the sweep meets more of the arc, and the faster return still ends near the view.
+# A held view that the frames at it see covered by a swaying leaf (10 frames in a row with less
+# than a fifth of the stalk points it saw) is left for the best candidate 5 cm or more from it.
+# With a joint stopped at its position limit the other joints are solved again for the camera's
+# twist, the roll about the optical axis given up first ("The arm at a joint limit").
 # unveil vine --config data/config/persistent-sweep.yaml
 persistent:
   hold_by_area: true
@@ -23,3 +27,5 @@ persistent:
   hold_clear: true
   hold_servo: true
   budget_s: 5.0
+  hold_sway: true
+  limit_resolve: true

@@ -85,7 +85,7 @@ struct PersistentParams {
   /// and a camera holding a view with wrist 1 at its limit turns about its axis instead of
   /// reaching the view.
   bool limit_resolve = false;
-  double limit_resolve_roll_weight = 0.1;
+  double limit_resolve_roll_weight = 0.1;  ///< weight of the roll in that solve, in [0, 1]
   double limit_resolve_length = 0.1;  ///< [m] a translation of this per second weighs as 1 rad/s
   double clearance = 0.06;         ///< no obstacle point nearer than this [m]
   double clearance_zone = 0.12;    ///< obstacle points nearer than this push the camera away [m]
