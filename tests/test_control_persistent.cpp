@@ -326,6 +326,41 @@ TEST_CASE("the free roll about the optical axis acts only near a joint limit, an
   CHECK(bad.validate().find("limit_avoid_dead_zone") != std::string::npos);
 }
 
+TEST_CASE("parking fades the joint-limit roll as the camera nears its hold position", "[control][persistent][robot]") {
+  const unveil::Ur5e arm;
+  unveil::JointVector q;
+  q << 0.3, -1.2, 1.4, -1.7, -1.5, 0.2;
+  unveil::TwoRateLoopParams full;
+  full.limit_avoid_gain = 1.0;
+  q(3) = full.stepper.q_max(3) - 0.5;  // wrist 1 half a radian from its limit: the roll acts
+  const Eigen::Vector3d p_cam = arm.fk_cam(q).translation();
+  const Eigen::Vector3d roi = arm.fk_cam(q) * V3(0, 0, 0.3);
+  unveil::TwoRateLoopParams park = full;
+  park.limit_avoid_park_near = 0.02;
+  const Eigen::Vector3d dir = V3(0.3, -0.5, 0.8).normalized();
+  // The roll of one step with the hold position at distance d from the camera (none: no hold).
+  const auto roll = [&](const unveil::TwoRateLoopParams& lp, std::optional<double> d) {
+    unveil::TwoRateLoop loop(arm, lp, q, roi);
+    if (d) REQUIRE(loop.submit_v_c2(unveil::Twist::Zero(), 0.0, 0.0, Eigen::Vector3d(p_cam + *d * dir)));
+    return loop.step().v_c1(5);
+  };
+  const double ref = roll(full, 0.01);
+  REQUIRE(std::abs(ref) > 1e-3);
+  CHECK(roll(full, 0.005) == ref);  // without parking the distance does not matter
+  CHECK(roll(park, std::nullopt) == ref);  // parking needs a hold position
+  CHECK(roll(park, 0.01) == 0.0);          // within near: none
+  CHECK(roll(park, 0.02) == Approx(0.0).margin(1e-12));
+  CHECK(roll(park, 0.03) == Approx(0.5 * ref).epsilon(1e-12));  // share d / near - 1
+  CHECK(roll(park, 0.035) == Approx(0.75 * ref).epsilon(1e-12));
+  CHECK(roll(park, 0.04) == Approx(ref).epsilon(1e-12));  // beyond 2 near: all of it
+  CHECK(roll(park, 0.2) == ref);
+  unveil::TwoRateLoopParams bad = park;
+  bad.limit_avoid_park_near = -0.01;
+  CHECK_THAT(bad.validate(), Catch::Contains("limit_avoid_park_near"));
+  bad.limit_avoid_park_near = std::numeric_limits<double>::quiet_NaN();
+  CHECK_THAT(bad.validate(), Catch::Contains("limit_avoid_park_near"));
+}
+
 TEST_CASE("the hold chooses the view that saw the most voxels, or the longest stretch of the stalk",
           "[control][persistent][patience]") {
   // A vertical stalk on the z axis. View A saw its whole 60 mm length as a thin line (15 voxels of
@@ -801,6 +836,8 @@ TEST_CASE("the shipped sweep configuration is the arc file with the sweep and th
   CHECK_FALSE(arc.limit_resolve);
   CHECK(sweep.hold_sway);
   CHECK_FALSE(arc.hold_sway);
+  CHECK(sweep.limit_avoid_park);
+  CHECK_FALSE(arc.limit_avoid_park);
   // The fields the arc file sets, as there.
   sweep.search_sweep = arc.search_sweep;
   sweep.search_sweep_margin = arc.search_sweep_margin;
@@ -811,6 +848,23 @@ TEST_CASE("the shipped sweep configuration is the arc file with the sweep and th
   CHECK(sweep.search_speed == arc.search_speed);
   CHECK(sweep.singular_threshold == arc.singular_threshold);
   CHECK(sweep.limit_avoid_soft == arc.limit_avoid_soft);
+}
+
+TEST_CASE("limit_avoid_park's YAML keys reach PersistentParams and are validated", "[control][persistent]") {
+  unveil::ControlParams cp;
+  PersistentParams p;
+  unveil::apply_control_yaml_text("persistent: {limit_avoid_park: true, limit_avoid_park_near: 0.03}\n", "c.yaml", cp,
+                                  nullptr, &p);
+  CHECK(p.limit_avoid_park);
+  CHECK(p.limit_avoid_park_near == 0.03);
+  const PersistentParams d;
+  CHECK_FALSE(d.limit_avoid_park);  // off unless a file sets it
+  CHECK(d.limit_avoid_park_near == 0.02);
+  PersistentParams bad;
+  bad.limit_avoid_park_near = 0.0;
+  CHECK(bad.validate().find("limit_avoid_park_near") != std::string::npos);
+  CHECK_THROWS_WITH(unveil::apply_control_yaml_text("persistent: {limit_avoid_park_near: x}\n", "c.yaml", cp, nullptr, &p),
+                    Catch::Contains("limit_avoid_park_near"));
 }
 
 TEST_CASE("limit_resolve's YAML keys reach PersistentParams and are validated", "[control][persistent]") {

@@ -2,7 +2,8 @@
 // shard CSVs that concatenate to the whole run's, per-scene flags that follow their definitions,
 // last-second camera speeds against the joint rates through the camera Jacobian, the ceiling's
 // search against its definition, one-line errors on bad input, and a camera at a joint limit
-// that settles with limit_resolve.
+// that settles with limit_resolve, and a camera parked at its view that stops turning with
+// limit_avoid_park.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
@@ -23,6 +24,20 @@ using namespace unveil::sim;
 namespace fs = std::filesystem;
 
 namespace {
+
+/// The bench's scene `seed` with data/config/persistent-sweep.yaml and its switch `flag` off
+/// (first) and on (second); `params` gets the parameters with the switch on.
+std::pair<VineBenchScene, VineBenchScene> sweep_scene_off_on(std::uint64_t seed, bool PersistentParams::*flag,
+                                                             VineBenchParams& params) {
+  params = VineBenchParams{};
+  params.controller = VineController::persistent;
+  ControlParams unused;
+  apply_control_yaml(test::source_path("data/config/persistent-sweep.yaml"), unused, nullptr, &params.persistent);
+  params.persistent.*flag = false;
+  VineBenchScene off = run_vine_bench_scene(seed, params);
+  params.persistent.*flag = true;
+  return {std::move(off), run_vine_bench_scene(seed, params)};
+}
 
 std::vector<std::string> split(const std::string& line, char sep) {
   std::vector<std::string> out;
@@ -395,13 +410,7 @@ TEST_CASE("vine-bench: limit_resolve lets a camera that holds a view with wrist 
   // view turns the camera about its axis (wrist 3 at 0.07 rad/s to the end) instead of moving it;
   // with the other joints solved again the camera reaches the view and stops.
   VineBenchParams p;
-  p.controller = VineController::persistent;
-  ControlParams unused;
-  apply_control_yaml(test::source_path("data/config/persistent-sweep.yaml"), unused, nullptr, &p.persistent);
-  p.persistent.limit_resolve = false;
-  const VineBenchScene before = run_vine_bench_scene(2026, p);
-  p.persistent.limit_resolve = true;
-  const VineBenchScene after = run_vine_bench_scene(2026, p);
+  const auto [before, after] = sweep_scene_off_on(2026, &PersistentParams::limit_resolve, p);
   CHECK(before.min_limit_margin_rad == Approx(StepperParams{}.limit_margin));  // a joint on its bound
   CHECK(after.min_limit_margin_rad == Approx(StepperParams{}.limit_margin));
   CHECK_FALSE(before.settled);
@@ -410,4 +419,20 @@ TEST_CASE("vine-bench: limit_resolve lets a camera that holds a view with wrist 
   CHECK(after.on_boundary_centred);
   CHECK(after.unveiled);
   CHECK(after.limits_ok);
+}
+
+TEST_CASE("vine-bench: limit_avoid_park stops the joint-limit roll of a camera parked at its view", "[vine-bench]") {
+  // Seed 4001 with the sweep file: the camera reaches its held view with wrist 1 (q4) 0.4 rad from
+  // its upper bound, inside the joint-limit roll's 1 rad band. The roll's descent of H keeps the
+  // image turning at about 0.2 rad/s to the end; parked, the camera stops there.
+  VineBenchParams p;
+  const auto [before, after] = sweep_scene_off_on(4001, &PersistentParams::limit_avoid_park, p);
+  CHECK_FALSE(before.settled);
+  CHECK(before.last_second_angular_rad_s > p.thresholds.settled_angular_rad_s);
+  CHECK(before.last_second_linear_m_s < p.thresholds.settled_linear_m_s);  // it turns in place
+  CHECK(after.settled);
+  CHECK(after.unveiled);
+  CHECK(after.on_boundary_centred);
+  CHECK(after.limits_ok);
+  CHECK(after.final_visible_fraction == Approx(before.final_visible_fraction).margin(0.01));  // the same view
 }

@@ -11,7 +11,9 @@
 # A held view that the frames at it see covered by a swaying leaf (10 frames in a row with less
 # than a fifth of the stalk points it saw) is left for the best candidate 5 cm or more from it.
 # With a joint stopped at its position limit the other joints are solved again for the camera's
-# twist, the roll about the optical axis given up first ("The arm at a joint limit").
+# twist, the roll about the optical axis given up first ("The arm at a joint limit"). The roll
+# that keeps the joints from their limits fades as the camera reaches its held view, and a camera
+# parked there stops turning ("The joint-limit roll at a held view").
 # unveil vine --config data/config/persistent-sweep.yaml
 persistent:
   hold_by_area: true
@@ -29,3 +31,4 @@ persistent:
   budget_s: 5.0
   hold_sway: true
   limit_resolve: true
+  limit_avoid_park: true

@@ -26,6 +26,7 @@ std::string PersistentParams::validate() const {
   if (!(std::isfinite(limit_avoid_gain) && limit_avoid_gain >= 0.0)) return invalid_field("limit_avoid_gain", limit_avoid_gain, "finite and >= 0");
   if (!(std::isfinite(limit_avoid_dead_zone) && limit_avoid_dead_zone >= 0.0))
     return invalid_field("limit_avoid_dead_zone", limit_avoid_dead_zone, "finite and >= 0");
+  if (!pos(limit_avoid_park_near)) return invalid_field("limit_avoid_park_near", limit_avoid_park_near, "finite and positive");
   if (!(singular_threshold >= 1e-4 && singular_threshold <= 1.0))
     return invalid_field("singular_threshold", singular_threshold, "in [1e-4, 1]");
   if (!(limit_resolve_roll_weight >= 0.0 && limit_resolve_roll_weight <= 1.0))

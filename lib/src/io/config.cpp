@@ -74,7 +74,7 @@ void apply_persistent(const YAML::Node& map, const std::string& name, Persistent
                       {"kernel", &p.kernel}, {"neighbour", &p.neighbour}, {"v_max", &p.v_max},
                       {"dead_zone", &p.dead_zone}, {"standoff_depth", &p.standoff_depth},
                       {"standoff_gain", &p.standoff_gain}, {"upright_gain", &p.upright_gain}, {"limit_avoid_gain", &p.limit_avoid_gain},
-                      {"limit_avoid_dead_zone", &p.limit_avoid_dead_zone}, {"clearance", &p.clearance},
+                      {"limit_avoid_dead_zone", &p.limit_avoid_dead_zone}, {"limit_avoid_park_near", &p.limit_avoid_park_near}, {"clearance", &p.clearance},
                       {"clearance_zone", &p.clearance_zone}, {"clearance_speed", &p.clearance_speed},
                       {"budget_s", &p.budget_s}, {"hold_gain", &p.hold_gain}, {"hold_servo_gain", &p.hold_servo_gain},
                       {"hold_sway_fraction", &p.hold_sway_fraction}, {"hold_sway_radius", &p.hold_sway_radius},
@@ -87,7 +87,7 @@ void apply_persistent(const YAML::Node& map, const std::string& name, Persistent
                       {"singular_threshold", &p.singular_threshold},
                       {"limit_resolve_roll_weight", &p.limit_resolve_roll_weight},
                       {"limit_resolve_length", &p.limit_resolve_length}};
-  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"hold_by_length", &p.hold_by_length}, {"hold_by_area", &p.hold_by_area}, {"hold_clear", &p.hold_clear}, {"hold_servo", &p.hold_servo}, {"hold_sway", &p.hold_sway}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}, {"search_band", &p.search_band}, {"search_sweep", &p.search_sweep}, {"limit_avoid_soft", &p.limit_avoid_soft}, {"limit_resolve", &p.limit_resolve}};
+  const Flag flags[] = {{"memory", &p.memory}, {"standoff", &p.standoff}, {"patience", &p.patience}, {"hold_by_length", &p.hold_by_length}, {"hold_by_area", &p.hold_by_area}, {"hold_clear", &p.hold_clear}, {"hold_servo", &p.hold_servo}, {"hold_sway", &p.hold_sway}, {"mean_over_pushed", &p.mean_over_pushed}, {"search", &p.search}, {"search_band", &p.search_band}, {"search_sweep", &p.search_sweep}, {"limit_avoid_soft", &p.limit_avoid_soft}, {"limit_avoid_park", &p.limit_avoid_park}, {"limit_resolve", &p.limit_resolve}};
   const Int ints[] = {{"memory_max_voxels", &p.memory_max_voxels}, {"memory_contradictions", &p.memory_contradictions},
                       {"search_frames", &p.search_frames}, {"search_rings", &p.search_rings},
                       {"hold_sway_frames", &p.hold_sway_frames}, {"hold_sway_max", &p.hold_sway_max}};

@@ -27,6 +27,8 @@ std::string TwoRateLoopParams::validate() const {
     return invalid_field("limit_avoid_gain", limit_avoid_gain, "finite and >= 0");
   if (!std::isfinite(limit_avoid_dead_zone) || limit_avoid_dead_zone < 0.0)
     return invalid_field("limit_avoid_dead_zone", limit_avoid_dead_zone, "finite and >= 0");
+  if (!std::isfinite(limit_avoid_park_near) || limit_avoid_park_near < 0.0)
+    return invalid_field("limit_avoid_park_near", limit_avoid_park_near, "finite and >= 0");
   if (!std::isfinite(upright_gain) || upright_gain < 0.0) return invalid_field("upright_gain", upright_gain, "finite and >= 0");
   if (!std::isfinite(standoff_gain) || standoff_gain <= 0.0)
     return invalid_field("standoff_gain", standoff_gain, "finite and positive");
@@ -95,6 +97,12 @@ double TwoRateLoop::limit_avoid_roll() const {
   return std::max(-1.0, std::min(1.0, applied));
 }
 
+double TwoRateLoop::limit_avoid_share(const Eigen::Vector3d& p_base_cam) const {
+  const double near = params_.limit_avoid_park_near;
+  if (!(near > 0.0) || !hold_position_) return 1.0;
+  return std::clamp((*hold_position_ - p_base_cam).norm() / near - 1.0, 0.0, 1.0);
+}
+
 Eigen::Vector3d TwoRateLoop::hold_servo(const Eigen::Isometry3d& T_base_cam, const Eigen::Vector3d& p_cam_roi, double t) const {
   Eigen::Vector3d v = params_.hold_servo_gain * (T_base_cam.linear().transpose() * (*hold_position_ - T_base_cam.translation()));
   if (params_.standoff_depth > 0.0) v = tangential(v, p_cam_roi);
@@ -133,7 +141,10 @@ LoopStep TwoRateLoop::step(double t) {
     out.v_c1 += standoff_velocity(out.p_cam_roi, params_.control.roi_radius, params_.standoff_depth, params_.standoff_gain);
   if (params_.upright_gain > 0.0)  // the upright roll addition beside eq. (3); off for the paper's law
     out.v_c1(5) += params_.upright_gain * upright_roll_error(out.T_base_cam.linear());
-  if (params_.limit_avoid_gain > 0.0) out.v_c1(5) += limit_avoid_roll();
+  if (params_.limit_avoid_gain > 0.0) {
+    const double share = limit_avoid_share(out.T_base_cam.translation());
+    if (share > 0.0) out.v_c1(5) += share * limit_avoid_roll();
+  }
   if (hold_position_) out.v_c1.head<3>() += hold_servo(out.T_base_cam, out.p_cam_roi, t);
 
   const bool stale = stepper_.v_c2_is_stale(out.v_c2_age);

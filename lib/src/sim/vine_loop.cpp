@@ -383,6 +383,7 @@ TwoRateLoopParams VineRun::loop_params(const VineScene& scene, const VineLoopCon
     lp.limit_avoid_gain = pers.limit_avoid_gain;
     lp.limit_avoid_dead_zone = pers.limit_avoid_dead_zone;
     lp.limit_avoid_soft = pers.limit_avoid_soft;
+    lp.limit_avoid_park_near = pers.limit_avoid_park ? pers.limit_avoid_park_near : 0.0;
     lp.hold_servo_gain = pers.hold_servo_gain;
     lp.hold_servo_speed = pers.search_speed;
     lp.stepper.singular_threshold = pers.singular_threshold;

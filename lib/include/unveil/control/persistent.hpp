@@ -72,6 +72,12 @@ struct PersistentParams {
   /// The joint-limit roll above the dead zone less the dead zone, continuous (false: the roll
   /// itself once it reaches the dead zone; TwoRateLoopParams::limit_avoid_soft).
   bool limit_avoid_soft = false;
+  /// Parking: the joint-limit roll fades as the hold's servo brings the camera to its held view,
+  /// none within limit_avoid_park_near of it, all of it beyond twice that
+  /// (TwoRateLoopParams::limit_avoid_park_near; needs hold_servo). Off: a camera holding its view
+  /// with a joint within 1 rad of its limit keeps turning about its axis for seconds.
+  bool limit_avoid_park = false;
+  double limit_avoid_park_near = 0.02;  ///< [m]
   /// The arm's damped inverse for this controller: the smallest singular value of J_cam below
   /// which the damping grows, and the damping reached at a singularity (StepperParams'
   /// singular_threshold and damping_max; the paper's law keeps the stepper's 0.04). Seen from the

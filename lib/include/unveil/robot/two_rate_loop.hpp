@@ -62,6 +62,13 @@ struct TwoRateLoopParams {
   /// once |w| reaches the dead zone: a roll that hovers at the dead zone then fades, where the
   /// hard cut turns the camera at the dead zone's speed in bursts as other motion moves a joint.
   bool limit_avoid_soft = false;
+  /// Parking (not in the paper; PersistentParams::limit_avoid_park): with a value > 0 and a hold
+  /// position taken (hold_servo_gain below), the joint-limit roll is scaled by clamp(d / near - 1,
+  /// 0, 1), d the camera's distance to the hold position: none within `near` [m], all of it beyond
+  /// 2 near, continuous in between. A camera parked at its held view does not move its joints
+  /// towards a limit, and the roll's descent of H there, at a rate that slows as the roll fades,
+  /// would keep the image turning for seconds. 0: off.
+  double limit_avoid_park_near = 0.0;
   /// The hold's servo (not in the paper; PersistentParams::hold_servo): once a v_c2 sample that
   /// carries a hold position has arrived, v_c1 also moves the camera towards that position (base
   /// frame) every cycle from the current pose, hold_servo_gain (p_hold - p_cam), tangential to the
@@ -138,6 +145,8 @@ class TwoRateLoop {
 
  private:
   double limit_avoid_roll() const;
+  /// The share of the joint-limit roll applied at camera position p_base_cam (1 unless parking).
+  double limit_avoid_share(const Eigen::Vector3d& p_base_cam) const;
   struct Pending {
     Twist v_c2;
     double capture_time;
