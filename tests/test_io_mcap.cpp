@@ -68,6 +68,32 @@ TEST_CASE("MCAP: summary and scan, every compression, read back what was written
       }
 }
 
+TEST_CASE("MCAP: message_in_place gives uncompressed messages where they lie in the file, not compressed ones", "[io][mcap]") {
+  std::mt19937 rng(11);
+  auto msgs = some_messages(rng, 4);
+  msgs[1].data.assign(3u << 20, '\0');  // a large message: its pages are mapped at once
+  for (std::size_t i = 0; i < msgs[1].data.size(); i += 4091) msgs[1].data[i] = static_cast<char>(1 + i % 199);
+  for (bool chunked : {true, false}) {
+    INFO("chunked " << chunked);
+    const std::string bytes = test::write_mcap(kChannels, msgs, {"", chunked, true, 2});
+    const McapReader file(write_temp(bytes));
+    const McapReader memory(bytes, "memory.mcap");
+    for (std::size_t i = 0; i < msgs.size(); ++i) {
+      for (const McapReader* r : {&file, &memory}) {
+        const auto v = r->message_in_place(r->messages()[i]);
+        REQUIRE(v);
+        CHECK(*v == msgs[i].data);
+        CHECK(v->data() == r->message_view(r->messages()[i]).data());  // the file's (or reader's) own bytes
+      }
+    }
+  }
+  for (const char* comp : {"zstd", "lz4"}) {
+    const McapReader r(write_temp(test::write_mcap(kChannels, msgs, {comp, true, true, 2})));
+    for (const auto& ref : r.messages()) CHECK_FALSE(r.message_in_place(ref));
+    CHECK(r.message_data(r.messages()[1]) == msgs[1].data);  // still read by decompressing
+  }
+}
+
 TEST_CASE("MCAP: message_copy reads uncompressed messages into the caller's buffer, not compressed ones", "[io][mcap]") {
   std::mt19937 rng(9);
   auto msgs = some_messages(rng, 5);

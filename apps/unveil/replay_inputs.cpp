@@ -84,13 +84,14 @@ class BagSource : public FrameSource {
   std::size_t size() const override { return messages_.size(); }
   InputFrame frame(std::size_t) const override { return {topic_, std::nullopt}; }
   void load(std::size_t i, LoadedFrame& out) const override {
-    // An uncompressed message is read into the frame's buffer, where the pipeline reads its
-    // points as they are. Otherwise (a decompressed chunk is this thread's, and the next message
-    // replaces it) the points are read where they lie and only every K-th is converted, into the
-    // cloud of the last frame: a full frame is read once, and only where undersample() would look.
+    // The pipeline reads the points of an uncompressed message where they lie in the file's map,
+    // its pages mapped by this thread. Otherwise (a decompressed chunk is this thread's, and the
+    // next message replaces it) the points are read where they lie and only every K-th is
+    // converted, into the cloud of the last frame: a full frame is read once, and only where
+    // undersample() would look.
     std::string_view points;
     std::optional<std::string_view> kept;
-    if (in_place_) kept = bag_.data_copy(messages_[i], out.bytes);
+    if (in_place_) kept = bag_.data_in_place(messages_[i]);
     const PointCloud2 msg = decode_pointcloud2(kept ? *kept : bag_.data_view(messages_[i]), bag_.encoding(), &points);
     out.packed.reset();
     if (kept) out.packed = packed_points(msg, points);

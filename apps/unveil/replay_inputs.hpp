@@ -11,7 +11,6 @@
 
 #include "common.hpp"
 #include "unveil/io/pcd.hpp"
-#include "unveil/io/read_buffer.hpp"
 
 namespace unveil::app {
 
@@ -48,10 +47,8 @@ struct LoadedFrame {
   /// undersampling done as the message is decoded), else 1.
   int every_done = 1;
   /// The message's points as read, when the pipeline reads them so (then `pc` holds no points):
-  /// see open_frame_source(). A view into `bytes`.
+  /// see open_frame_source(). A view into the recording's map, valid while the source lives.
   std::optional<PackedPoints> packed;
-  /// The bytes of the message, kept from frame to frame.
-  ReadBuffer bytes;
 };
 
 /// A sequence of clouds that can be read in any order from several threads at once.
@@ -76,7 +73,7 @@ class FrameSource {
 
 /// The frame source for `input` (a PCD directory; io/ adds the bags). With `in_place`, a bag's
 /// clouds that lie uncompressed in the file, in a layout the pipeline reads (packed_points), are
-/// read into the frame's buffer and not converted (LoadedFrame::packed).
+/// read where they lie in the file's map and not converted (LoadedFrame::packed).
 std::unique_ptr<FrameSource> open_frame_source(const std::string& input, const ReplayInputOptions& o,
                                                bool in_place = false);
 

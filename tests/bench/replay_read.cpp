@@ -4,8 +4,8 @@
 //   replay_read floor FILE.mcap K                       the memory floor of reading it: the median
 //       time [ms] of a plain read of every K-th point's 16 bytes of each message, from the map;
 //   replay_read copy FILE.mcap                          the median time [ms] of McapReader::message_copy
-//       of each message into one reused buffer (what replay's reading thread does for an
-//       uncompressed message; a compressed one gives no copy, and -1 is printed).
+//       of each message into one reused buffer (a copy of an uncompressed message, which replay
+//       reads in place instead; a compressed one gives no copy, and -1 is printed).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

@@ -8,8 +8,9 @@
 # pipeline cannot read it in place), ms (the pipeline, from the message's points or the converted
 # cloud) and wait_ms (the pipeline waiting for its frame), the share of the replay's wall time spent
 # waiting for reading, the share of reading in the sum of read and pipeline time (the two threads'
-# work), and the memory floor: a plain read of every 5th point's bytes of each message from the
-# map (build/tests/replay_read floor). Needs ~5 GB in $TMPDIR and ~10 GB RAM.
+# work), and two floors: a plain read of every 5th point's bytes of each message from the map
+# (build/tests/replay_read floor) and a copy of each uncompressed message (replay_read copy).
+# Needs ~5 GB in $TMPDIR and ~10 GB RAM.
 #   tests/bench/replay_read.sh [N]      (BUILD_DIR, default build; COMPRESSIONS, default "none zstd lz4")
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)

@@ -58,8 +58,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (const auto& ref : r.messages()) {
       try {
         const std::string_view v = r.message_view(ref);
-        const auto copy = r.message_copy(ref, buf);  // replay's route for uncompressed messages
+        const auto copy = r.message_copy(ref, buf);
         if (copy && *copy != v) fail("message_copy differs from message_view");
+        const auto in_place = r.message_in_place(ref);  // replay's route for uncompressed messages
+        if (in_place && (in_place->data() != v.data() || in_place->size() != v.size()))
+          fail("message_in_place differs from message_view");
+        if (in_place.has_value() != copy.has_value()) fail("message_in_place and message_copy disagree on where it lies");
         decode_all(v);
       } catch (const unveil::Error&) {
       }

@@ -129,6 +129,11 @@ std::optional<std::string_view> RosBag::data_copy(const Message& m, ReadBuffer& 
   return files_[m.file]->message_copy(files_[m.file]->messages()[m.index], buf);
 }
 
+std::optional<std::string_view> RosBag::data_in_place(const Message& m) const {
+  if (ros1_) return std::nullopt;
+  return files_[m.file]->message_in_place(files_[m.file]->messages()[m.index]);
+}
+
 std::vector<BagTopic> RosBag::topics() const {
   std::map<std::string, BagTopic> by_name;
   const auto count = [&](const std::string& topic, std::uint64_t time) {

@@ -41,6 +41,11 @@ inline FileMap map_file(const std::string& path, bool keep_open = false) {
       throw Error(path + ": cannot map: " + std::strerror(err));
     }
     m.data = static_cast<const unsigned char*>(p);
+#ifdef MADV_HUGEPAGE
+    // Best effort: pages read in from the disk for this map come in 2 MiB folios, which the map
+    // then holds in large pages (a recording's message is megabytes, read front to back).
+    (void)::madvise(p, m.size, MADV_HUGEPAGE);
+#endif
   }
   if (keep_open) m.fd = fd;
   else ::close(fd);

@@ -424,6 +424,14 @@ std::optional<std::string_view> McapReader::message_copy(const McapMessageRef& r
   return std::string_view(reinterpret_cast<const char*>(dst), v.size());
 }
 
+std::optional<std::string_view> McapReader::message_in_place(const McapMessageRef& ref) const {
+  bool in_file = false;
+  const std::string_view v = locate(ref, &in_file);
+  if (!in_file) return std::nullopt;
+  if (mapped_) prefault(v);
+  return v;
+}
+
 void McapReader::prefault(std::string_view bytes) const {
   // A large message read from the map would otherwise take a page fault every 16 pages or so
   // (the kernel's fault-around): one call maps them all. Best effort: an older kernel without

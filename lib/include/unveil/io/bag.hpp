@@ -86,6 +86,10 @@ class RosBag {
   /// outside a chunk or in an uncompressed one: McapReader::message_copy), valid while `buf` and
   /// the bag live. Empty for a message in a compressed chunk and for a ROS 1 bag (data_view()).
   std::optional<std::string_view> data_copy(const Message& m, ReadBuffer& buf) const;
+  /// The bytes of one message where they lie in the recording's file (an MCAP message outside a
+  /// chunk or in an uncompressed one: McapReader::message_in_place), valid while the bag lives.
+  /// Empty for a message in a compressed chunk and for a ROS 1 bag (data_view()).
+  std::optional<std::string_view> data_in_place(const Message& m) const;
   /// /tf and /tf_static of the whole recording.
   TfBuffer tf() const;
   /// Where a file of the recording stops short or could not be read (one line each); empty if none.

@@ -63,11 +63,16 @@ class McapReader {
   /// uncompressed one), or into this thread's last decompressed chunk, valid until this thread's
   /// next message_view of another chunk of a compressed file, and while the reader lives.
   std::string_view message_view(const McapMessageRef& ref) const;
-  /// The bytes of one message in `buf` (read from the file with pread: the kernel copies them at
-  /// memory speed, where reading a large message through the map takes a fault or a TLB miss
-  /// every few pages), or in the file's own bytes when it was read from memory; valid while `buf`
-  /// and the reader live. Empty when the message is in a compressed chunk (message_view gives it).
+  /// The bytes of one message in `buf` (read from the file with pread, for a caller that wants
+  /// its own copy; replay reads them in place, message_in_place), or in the file's own bytes when
+  /// it was read from memory; valid while `buf` and the reader live. Empty when the message is in
+  /// a compressed chunk (message_view gives it).
   std::optional<std::string_view> message_copy(const McapMessageRef& ref, ReadBuffer& buf) const;
+  /// The bytes of one message where they lie in the file (a message outside a chunk or in an
+  /// uncompressed one), valid while the reader lives, with the pages of a large one mapped at once
+  /// (madvise MADV_POPULATE_READ): a reader of its points then takes no page fault. Empty when the
+  /// message is in a compressed chunk (message_view gives it).
+  std::optional<std::string_view> message_in_place(const McapMessageRef& ref) const;
   /// Non-empty when the file does not end properly or a chunk cannot be read: where and why.
   const std::string& truncation() const { return truncation_; }
   /// Whether the index came from the summary section (rather than a scan of the data section).
