@@ -2,11 +2,12 @@
 // shard CSVs that concatenate to the whole run's, per-scene flags that follow their definitions,
 // last-second camera speeds against the joint rates through the camera Jacobian, the ceiling's
 // search against its definition, one-line errors on bad input, and a camera at a joint limit
-// that settles with limit_resolve, and a camera parked at its view that stops turning with
-// limit_avoid_park.
+// that settles with limit_resolve, a camera parked at its view that stops turning with
+// limit_avoid_park, and the hold's servo gain of the sweep file.
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -25,18 +26,29 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// The bench's scene `seed` with data/config/persistent-sweep.yaml and its switch `flag` off
-/// (first) and on (second); `params` gets the parameters with the switch on.
-std::pair<VineBenchScene, VineBenchScene> sweep_scene_off_on(std::uint64_t seed, bool PersistentParams::*flag,
-                                                             VineBenchParams& params) {
+/// The bench's scene `seed` with data/config/persistent-sweep.yaml changed by `first`, then by
+/// `second`; `params` gets the parameters of the second run.
+std::pair<VineBenchScene, VineBenchScene> sweep_scene_two(std::uint64_t seed,
+                                                          const std::function<void(PersistentParams&)>& first,
+                                                          const std::function<void(PersistentParams&)>& second,
+                                                          VineBenchParams& params) {
   params = VineBenchParams{};
   params.controller = VineController::persistent;
   ControlParams unused;
   apply_control_yaml(test::source_path("data/config/persistent-sweep.yaml"), unused, nullptr, &params.persistent);
-  params.persistent.*flag = false;
-  VineBenchScene off = run_vine_bench_scene(seed, params);
-  params.persistent.*flag = true;
-  return {std::move(off), run_vine_bench_scene(seed, params)};
+  const PersistentParams file = params.persistent;
+  first(params.persistent);
+  VineBenchScene a = run_vine_bench_scene(seed, params);
+  params.persistent = file;
+  second(params.persistent);
+  return {std::move(a), run_vine_bench_scene(seed, params)};
+}
+
+/// The same with the sweep file's switch `flag` off (first) and on (second).
+std::pair<VineBenchScene, VineBenchScene> sweep_scene_off_on(std::uint64_t seed, bool PersistentParams::*flag,
+                                                             VineBenchParams& params) {
+  return sweep_scene_two(
+      seed, [flag](PersistentParams& q) { q.*flag = false; }, [flag](PersistentParams& q) { q.*flag = true; }, params);
 }
 
 std::vector<std::string> split(const std::string& line, char sep) {
@@ -435,4 +447,22 @@ TEST_CASE("vine-bench: limit_avoid_park stops the joint-limit roll of a camera p
   CHECK(after.on_boundary_centred);
   CHECK(after.limits_ok);
   CHECK(after.final_visible_fraction == Approx(before.final_visible_fraction).margin(0.01));  // the same view
+}
+
+TEST_CASE("vine-bench: the hold's servo at 4 /s brings a camera that chose again to rest by the end", "[vine-bench]") {
+  // Seed 10003 with the sweep file: a leaf covers the first held view and the hold chooses again
+  // at about 6.5 s. At 2.5 /s the servo's exponential approach (tau 0.4 s) still moves the camera
+  // at more than 1 cm/s in the last second; at 4 /s (tau 0.25 s) it is at rest at the same view.
+  VineBenchParams p;
+  const auto [slow, fast] = sweep_scene_two(
+      10003, [](PersistentParams& q) { q.hold_servo_gain = 2.5; }, [](PersistentParams&) {}, p);
+  REQUIRE(p.persistent.hold_servo_gain == 4.0);  // the file's gain
+  CHECK_FALSE(slow.settled);
+  CHECK(slow.last_second_linear_m_s > p.thresholds.settled_linear_m_s);
+  CHECK(fast.settled);
+  CHECK(fast.unveiled);
+  CHECK(fast.on_boundary_centred);
+  CHECK(fast.limits_ok);
+  CHECK(fast.final_visible_fraction == Approx(slow.final_visible_fraction).margin(0.02));  // the same view
+  CHECK(fast.final_distance_m == Approx(slow.final_distance_m).margin(0.005));
 }
