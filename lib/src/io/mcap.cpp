@@ -400,11 +400,15 @@ std::string_view McapReader::locate(const McapMessageRef& ref, bool* in_file) co
   return {reinterpret_cast<const char*>(r.body.p + 22), r.body.left() - 22};
 }
 
+std::string_view McapReader::locate_prefaulted(const McapMessageRef& ref, bool* in_file) const {
+  const std::string_view out = locate(ref, in_file);
+  if (mapped_ && *in_file) prefault(out);
+  return out;
+}
+
 std::string_view McapReader::message_view(const McapMessageRef& ref) const {
   bool in_file = false;
-  const std::string_view out = locate(ref, &in_file);
-  if (mapped_ && in_file) prefault(out);
-  return out;
+  return locate_prefaulted(ref, &in_file);
 }
 
 std::optional<std::string_view> McapReader::message_copy(const McapMessageRef& ref, ReadBuffer& buf) const {
@@ -426,9 +430,8 @@ std::optional<std::string_view> McapReader::message_copy(const McapMessageRef& r
 
 std::optional<std::string_view> McapReader::message_in_place(const McapMessageRef& ref) const {
   bool in_file = false;
-  const std::string_view v = locate(ref, &in_file);
+  const std::string_view v = locate_prefaulted(ref, &in_file);
   if (!in_file) return std::nullopt;
-  if (mapped_) prefault(v);
   return v;
 }
 

@@ -98,6 +98,8 @@ class McapReader {
   std::string_view locate(const McapMessageRef& ref, bool* in_file) const;
   /// Maps the pages of a large message read from the file at once (madvise MADV_POPULATE_READ).
   void prefault(std::string_view bytes) const;
+  /// locate(), the message's pages mapped at once when it lies in the mapped file (prefault).
+  std::string_view locate_prefaulted(const McapMessageRef& ref, bool* in_file) const;
 
   std::string path_;
   std::string owned_;  ///< the bytes when read from memory (data_ points into them), else empty
