@@ -449,9 +449,9 @@ TEST_CASE("vine-bench: limit_avoid_park stops the joint-limit roll of a camera p
   CHECK(after.final_visible_fraction == Approx(before.final_visible_fraction).margin(0.01));  // the same view
 }
 
-TEST_CASE("vine-bench: the hold's servo at 4 /s brings a camera that chose again to rest by the end", "[vine-bench]") {
-  // Seed 10003 with the sweep file: a leaf covers the first held view and the hold chooses again
-  // at about 6.5 s. At 2.5 /s the servo's exponential approach (tau 0.4 s) still moves the camera
+TEST_CASE("vine-bench: the hold's servo at 4 /s brings a camera whose hold began late to rest by the end", "[vine-bench]") {
+  // Seed 10003 with the sweep file: the stalk is first detected at 1.53 s, so the hold begins at
+  // 6.53 s. At 2.5 /s the servo's exponential approach (tau 0.4 s) still moves the camera
   // at more than 1 cm/s in the last second; at 4 /s (tau 0.25 s) it is at rest at the same view.
   VineBenchParams p;
   const auto [slow, fast] = sweep_scene_two(
