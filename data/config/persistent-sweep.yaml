@@ -6,9 +6,9 @@
 # within 0.1 rad of its limit. The hold then returns to the frame that saw the most stalk
 # surface, weighed by the share of the remembered stalk a camera there would see past the
 # obstacles of the last 60 frames, and the robot cycle pulls the camera there from the arm's
-# current pose (4 /s, unfiltered: a camera that chose again late is at rest by the end). The
-# hold begins 5 s after the first detection (4 s in the arc file): the sweep meets more of the
-# arc, and the faster return still ends near the view.
+# current pose (4 /s, unfiltered: a camera whose hold begins late, or that chooses again, is
+# at rest by the end). The hold begins 5 s after the first detection (4 s in the arc file): the
+# sweep meets more of the arc, and the faster return still ends near the view.
 # A held view that the frames at it see covered by a swaying leaf (10 frames in a row with less
 # than a fifth of the stalk points it saw) is left for the best candidate 5 cm or more from it.
 # With a joint stopped at its position limit the other joints are solved again for the camera's
